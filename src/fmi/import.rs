@@ -1,0 +1,378 @@
+//! The importer's side of the FMI 2.0 C API: load an FMU's shared library with `dlopen`
+//! and drive it the way FMPy or libcosim do. The demo, the benchmark and the integration
+//! tests use it, so that they go through the real `.so` and its C symbols, not through
+//! Rust calls into this crate.
+//!
+//! [`Slave`] wraps one instance with safe methods that return the raw `fmi2Status`, and
+//! collects every logger message. [`Library::fns`] gives the raw function pointers, for
+//! the tests that must make illegal calls (NULL pointers, wrong states).
+#![allow(non_snake_case)]
+
+use super::*;
+use std::path::Path;
+use std::sync::Mutex;
+
+macro_rules! functions {
+    ($($name:ident: fn($($arg:ty),*) $(-> $ret:ty)?;)*) => {
+        /// Every function of the FMI 2.0 Co-Simulation API, looked up by name.
+        pub struct Functions {
+            $(pub $name: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)*
+        }
+
+        /// The names of the 25 common and 9 Co-Simulation functions.
+        pub const FUNCTION_NAMES: &[&str] = &[$(stringify!($name)),*];
+
+        impl Functions {
+            /// # Safety
+            /// `handle` is a live handle from `dlopen` of an FMI 2.0 library whose symbols
+            /// have the signatures of the FMI 2.0 headers.
+            unsafe fn look_up(handle: *mut c_void) -> Result<Functions, String> {
+                Ok(Functions {
+                    $($name: {
+                        let symbol = concat!(stringify!($name), "\0");
+                        // SAFETY: handle is live and the name is NUL-terminated.
+                        let p = unsafe { libc::dlsym(handle, symbol.as_ptr() as *const c_char) };
+                        if p.is_null() {
+                            return Err(format!("the library does not export {}", stringify!($name)));
+                        }
+                        // SAFETY: the symbol is the FMI function of that name, whose C
+                        // signature the field type spells out.
+                        unsafe { std::mem::transmute::<*mut c_void, unsafe extern "C" fn($($arg),*) $(-> $ret)?>(p) }
+                    },)*
+                })
+            }
+        }
+    };
+}
+
+functions! {
+    fmi2GetTypesPlatform: fn() -> *const c_char;
+    fmi2GetVersion: fn() -> *const c_char;
+    fmi2SetDebugLogging: fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> fmi2Status;
+    fmi2Instantiate: fn(fmi2String, fmi2Type, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean, fmi2Boolean) -> fmi2Component;
+    fmi2FreeInstance: fn(fmi2Component);
+    fmi2SetupExperiment: fn(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> fmi2Status;
+    fmi2EnterInitializationMode: fn(fmi2Component) -> fmi2Status;
+    fmi2ExitInitializationMode: fn(fmi2Component) -> fmi2Status;
+    fmi2Terminate: fn(fmi2Component) -> fmi2Status;
+    fmi2Reset: fn(fmi2Component) -> fmi2Status;
+    fmi2GetReal: fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Real) -> fmi2Status;
+    fmi2GetInteger: fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Integer) -> fmi2Status;
+    fmi2GetBoolean: fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Boolean) -> fmi2Status;
+    fmi2GetString: fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2String) -> fmi2Status;
+    fmi2SetReal: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Real) -> fmi2Status;
+    fmi2SetInteger: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer) -> fmi2Status;
+    fmi2SetBoolean: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Boolean) -> fmi2Status;
+    fmi2SetString: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2String) -> fmi2Status;
+    fmi2GetFMUstate: fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status;
+    fmi2SetFMUstate: fn(fmi2Component, fmi2FMUstate) -> fmi2Status;
+    fmi2FreeFMUstate: fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status;
+    fmi2SerializedFMUstateSize: fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status;
+    fmi2SerializeFMUstate: fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status;
+    fmi2DeSerializeFMUstate: fn(fmi2Component, *const fmi2Byte, usize, *mut fmi2FMUstate) -> fmi2Status;
+    fmi2GetDirectionalDerivative: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2ValueReference, usize, *const fmi2Real, *mut fmi2Real) -> fmi2Status;
+    fmi2SetRealInputDerivatives: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer, *const fmi2Real) -> fmi2Status;
+    fmi2GetRealOutputDerivatives: fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer, *mut fmi2Real) -> fmi2Status;
+    fmi2DoStep: fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status;
+    fmi2CancelStep: fn(fmi2Component) -> fmi2Status;
+    fmi2GetStatus: fn(fmi2Component, fmi2StatusKind, *mut fmi2Status) -> fmi2Status;
+    fmi2GetRealStatus: fn(fmi2Component, fmi2StatusKind, *mut fmi2Real) -> fmi2Status;
+    fmi2GetIntegerStatus: fn(fmi2Component, fmi2StatusKind, *mut fmi2Integer) -> fmi2Status;
+    fmi2GetBooleanStatus: fn(fmi2Component, fmi2StatusKind, *mut fmi2Boolean) -> fmi2Status;
+    fmi2GetStringStatus: fn(fmi2Component, fmi2StatusKind, *mut fmi2String) -> fmi2Status;
+}
+
+/// A loaded FMU library.
+pub struct Library {
+    handle: *mut c_void,
+    pub fns: Functions,
+}
+
+// SAFETY: the library handle and function pointers may be used from any thread; FMI 2.0
+// requires only that one instance is not called from two threads at once, which `Slave`
+// (not `Sync`) enforces.
+unsafe impl Send for Library {}
+// SAFETY: as above; the functions themselves keep no global state.
+unsafe impl Sync for Library {}
+
+impl Library {
+    pub fn load(path: &Path) -> Result<Library, String> {
+        let c_path = CString::new(path.as_os_str().as_encoded_bytes())
+            .map_err(|_| format!("{}: path has a NUL byte", path.display()))?;
+        // SAFETY: c_path is NUL-terminated; RTLD_LOCAL keeps the FMU's symbols private.
+        let handle = unsafe { libc::dlopen(c_path.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+        if handle.is_null() {
+            // SAFETY: dlerror returns NULL or a NUL-terminated message.
+            let why = unsafe { c_str(libc::dlerror()) }.unwrap_or("unknown error").to_owned();
+            return Err(format!("cannot load {}: {why}", path.display()));
+        }
+        // SAFETY: handle is live; the library is an FMI 2.0 binary.
+        match unsafe { Functions::look_up(handle) } {
+            Ok(fns) => Ok(Library { handle, fns }),
+            Err(e) => {
+                // SAFETY: handle is live and no function of it is in use.
+                unsafe { libc::dlclose(handle) };
+                Err(e)
+            }
+        }
+    }
+}
+
+impl Drop for Library {
+    fn drop(&mut self) {
+        // SAFETY: every Slave borrows the Library, so none is alive any more.
+        unsafe { libc::dlclose(self.handle) };
+    }
+}
+
+/// One logger message: status, category and text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Message {
+    pub status: fmi2Status,
+    pub category: String,
+    pub text: String,
+}
+
+/// The logger as this importer registers it. FMI declares it variadic, which stable Rust
+/// cannot define; this FMU always calls it with the format "%s" and one string argument,
+/// which the C calling conventions of x86-64 and AArch64 Linux pass exactly as a sixth
+/// fixed pointer argument.
+unsafe extern "C" fn collect(
+    env: fmi2ComponentEnvironment,
+    _instance: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    format: fmi2String,
+    arg: fmi2String,
+) {
+    // SAFETY: env is the Mutex this importer registered; the strings are NUL-terminated.
+    let (log, category, format, arg) = unsafe {
+        (
+            &*(env as *const Mutex<Vec<Message>>),
+            c_str(category).unwrap_or("").to_owned(),
+            c_str(format).unwrap_or(""),
+            arg,
+        )
+    };
+    let text = if format == "%s" {
+        // SAFETY: with "%s", the one vararg is a NUL-terminated string.
+        unsafe { c_str(arg) }.unwrap_or("").to_owned()
+    } else {
+        format.to_owned()
+    };
+    if let Ok(mut m) = log.lock() {
+        m.push(Message {
+            status,
+            category,
+            text,
+        });
+    }
+}
+
+extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
+    // SAFETY: calloc with any sizes is sound; it returns NULL on failure.
+    unsafe { libc::calloc(n, size) }
+}
+
+extern "C" fn release(p: *mut c_void) {
+    // SAFETY: p is NULL or came from calloc above.
+    unsafe { libc::free(p) }
+}
+
+/// The callbacks of an importer that collects messages into `log`.
+pub fn callbacks(log: &Mutex<Vec<Message>>) -> fmi2CallbackFunctions {
+    // SAFETY: see `collect`: the FMU passes its message as the one "%s" argument.
+    let logger = unsafe {
+        std::mem::transmute::<
+            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, fmi2String),
+            fmi2CallbackLogger,
+        >(collect)
+    };
+    fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: Some(allocate),
+        freeMemory: Some(release),
+        stepFinished: None,
+        componentEnvironment: log as *const Mutex<Vec<Message>> as *mut c_void,
+    }
+}
+
+/// One instance of a loaded FMU, freed on drop.
+pub struct Slave<'a> {
+    lib: &'a Library,
+    c: fmi2Component,
+    log: Box<Mutex<Vec<Message>>>,
+}
+
+// SAFETY: an instance may move between threads; it is not Sync, so it is never called from
+// two threads at once.
+unsafe impl Send for Slave<'_> {}
+
+impl<'a> Slave<'a> {
+    /// `fmi2Instantiate` as a Co-Simulation slave with the given GUID.
+    pub fn instantiate(
+        lib: &'a Library,
+        name: &str,
+        guid: &str,
+        logging_on: bool,
+    ) -> Result<Slave<'a>, Vec<Message>> {
+        let log = Box::new(Mutex::new(Vec::new()));
+        let cbs = callbacks(&log);
+        let name = CString::new(name).unwrap_or_default();
+        let guid = CString::new(guid).unwrap_or_default();
+        // SAFETY: the strings and callbacks outlive the call; the log Mutex outlives the
+        // instance, as Slave frees the instance before dropping its box.
+        let c = unsafe {
+            (lib.fns.fmi2Instantiate)(
+                name.as_ptr(),
+                fmi2CoSimulation,
+                guid.as_ptr(),
+                std::ptr::null(),
+                &cbs,
+                fmi2False,
+                if logging_on { fmi2True } else { fmi2False },
+            )
+        };
+        if c.is_null() {
+            let messages = log.lock().map(|m| m.clone()).unwrap_or_default();
+            return Err(messages);
+        }
+        Ok(Slave { lib, c, log })
+    }
+
+    /// The raw instance pointer, for tests of illegal calls.
+    pub fn raw(&self) -> fmi2Component {
+        self.c
+    }
+
+    pub fn fns(&self) -> &Functions {
+        &self.lib.fns
+    }
+
+    /// Every message logged so far.
+    pub fn messages(&self) -> Vec<Message> {
+        self.log.lock().map(|m| m.clone()).unwrap_or_default()
+    }
+
+    /// Take the messages logged so far.
+    pub fn take_messages(&self) -> Vec<Message> {
+        self.log.lock().map(|mut m| std::mem::take(&mut *m)).unwrap_or_default()
+    }
+
+    pub fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe {
+            (self.lib.fns.fmi2SetupExperiment)(
+                self.c,
+                tolerance.is_some() as fmi2Boolean,
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some() as fmi2Boolean,
+                stop.unwrap_or(0.0),
+            )
+        }
+    }
+
+    pub fn enter_initialization_mode(&self) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe { (self.lib.fns.fmi2EnterInitializationMode)(self.c) }
+    }
+
+    pub fn exit_initialization_mode(&self) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe { (self.lib.fns.fmi2ExitInitializationMode)(self.c) }
+    }
+
+    /// Setup, enter and exit initialisation mode in one go, with `init` called in
+    /// initialisation mode (to set start values).
+    pub fn initialize(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> fmi2Status {
+        let s = self.setup_experiment(tolerance, start, stop);
+        if s != fmi2OK {
+            return s;
+        }
+        let s = self.enter_initialization_mode();
+        if s != fmi2OK {
+            return s;
+        }
+        self.exit_initialization_mode()
+    }
+
+    pub fn do_step(&self, t: f64, h: f64) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe { (self.lib.fns.fmi2DoStep)(self.c, t, h, fmi2True) }
+    }
+
+    pub fn terminate(&self) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe { (self.lib.fns.fmi2Terminate)(self.c) }
+    }
+
+    pub fn reset(&self) -> fmi2Status {
+        // SAFETY: self.c is a live instance.
+        unsafe { (self.lib.fns.fmi2Reset)(self.c) }
+    }
+
+    pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have vrs.len() elements.
+        unsafe { (self.lib.fns.fmi2SetReal)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    pub fn get_real(&self, vrs: &[u32], values: &mut [f64]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have vrs.len() elements.
+        unsafe { (self.lib.fns.fmi2GetReal)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }
+    }
+
+    pub fn set_integer(&self, vrs: &[u32], values: &[i32]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have vrs.len() elements.
+        unsafe { (self.lib.fns.fmi2SetInteger)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    pub fn get_integer(&self, vrs: &[u32], values: &mut [i32]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have vrs.len() elements.
+        unsafe { (self.lib.fns.fmi2GetInteger)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }
+    }
+
+    pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        let flags: Vec<fmi2Boolean> = values.iter().map(|b| *b as fmi2Boolean).collect();
+        // SAFETY: both arrays have vrs.len() elements.
+        unsafe { (self.lib.fns.fmi2SetBoolean)(self.c, vrs.as_ptr(), vrs.len(), flags.as_ptr()) }
+    }
+
+    pub fn get_boolean(&self, vrs: &[u32], values: &mut [bool]) -> fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        let mut flags = vec![0; vrs.len()];
+        // SAFETY: both arrays have vrs.len() elements.
+        let s = unsafe { (self.lib.fns.fmi2GetBoolean)(self.c, vrs.as_ptr(), vrs.len(), flags.as_mut_ptr()) };
+        for (v, f) in values.iter_mut().zip(flags) {
+            *v = f != fmi2False;
+        }
+        s
+    }
+
+    pub fn set_debug_logging(&self, on: bool, categories: &[&str]) -> fmi2Status {
+        let owned: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap_or_default()).collect();
+        let ptrs: Vec<fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: ptrs holds categories.len() NUL-terminated strings that outlive the call.
+        unsafe { (self.lib.fns.fmi2SetDebugLogging)(self.c, on as fmi2Boolean, ptrs.len(), ptrs.as_ptr()) }
+    }
+
+    /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
+    pub fn last_successful_time(&self) -> (fmi2Status, f64) {
+        let mut t = f64::NAN;
+        // SAFETY: t is one writable f64.
+        let s = unsafe { (self.lib.fns.fmi2GetRealStatus)(self.c, fmi2LastSuccessfulTime, &mut t) };
+        (s, t)
+    }
+}
+
+impl Drop for Slave<'_> {
+    fn drop(&mut self) {
+        // SAFETY: self.c is live and freed only here.
+        unsafe { (self.lib.fns.fmi2FreeInstance)(self.c) }
+    }
+}

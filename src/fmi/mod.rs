@@ -1,0 +1,865 @@
+//! The FMI 2.0 Co-Simulation C API (FMI 2.0.5, sections 2.1 and 4.2).
+//!
+//! This is the only module that knows about C, and with [`import`] the only one with
+//! `unsafe`. Every export that takes an instance goes through [`guard`]: it rejects a NULL
+//! instance, checks that the call is allowed in the instance's current phase (one bitmask
+//! per function, in `instance::allowed`), catches panics (which become `fmi2Fatal`), and
+//! moves the instance to its error phase after `fmi2Error`. The functions here only turn
+//! pointers into slices and call the matching [`Instance`] method.
+#![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+pub mod import;
+
+use crate::instance::{allowed, Allowed, Category, Instance, Outcome, Status};
+use crate::model_description;
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+pub type fmi2Component = *mut c_void;
+pub type fmi2ComponentEnvironment = *mut c_void;
+pub type fmi2FMUstate = *mut c_void;
+pub type fmi2ValueReference = c_uint;
+pub type fmi2Real = f64;
+pub type fmi2Integer = c_int;
+pub type fmi2Boolean = c_int;
+pub type fmi2Char = c_char;
+pub type fmi2String = *const fmi2Char;
+pub type fmi2Byte = c_char;
+pub type fmi2Status = c_int;
+pub type fmi2Type = c_int;
+pub type fmi2StatusKind = c_int;
+
+pub const fmi2OK: fmi2Status = 0;
+pub const fmi2Warning: fmi2Status = 1;
+pub const fmi2Discard: fmi2Status = 2;
+pub const fmi2Error: fmi2Status = 3;
+pub const fmi2Fatal: fmi2Status = 4;
+pub const fmi2Pending: fmi2Status = 5;
+
+pub const fmi2ModelExchange: fmi2Type = 0;
+pub const fmi2CoSimulation: fmi2Type = 1;
+
+pub const fmi2DoStepStatus: fmi2StatusKind = 0;
+pub const fmi2PendingStatus: fmi2StatusKind = 1;
+pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
+pub const fmi2Terminated: fmi2StatusKind = 3;
+
+pub const fmi2True: fmi2Boolean = 1;
+pub const fmi2False: fmi2Boolean = 0;
+
+/// `fmi2CallbackLogger`: the message is a printf format, so it is always passed as "%s".
+pub type fmi2CallbackLogger = unsafe extern "C" fn(
+    fmi2ComponentEnvironment,
+    fmi2String,
+    fmi2Status,
+    fmi2String,
+    fmi2String,
+    ...
+);
+pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(usize, usize) -> *mut c_void;
+pub type fmi2CallbackFreeMemory = unsafe extern "C" fn(*mut c_void);
+pub type fmi2StepFinished = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status);
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct fmi2CallbackFunctions {
+    pub logger: Option<fmi2CallbackLogger>,
+    pub allocateMemory: Option<fmi2CallbackAllocateMemory>,
+    pub freeMemory: Option<fmi2CallbackFreeMemory>,
+    pub stepFinished: Option<fmi2StepFinished>,
+    pub componentEnvironment: fmi2ComponentEnvironment,
+}
+
+fn to_c(s: Status) -> fmi2Status {
+    match s {
+        Status::Ok => fmi2OK,
+        Status::Warning => fmi2Warning,
+        Status::Discard => fmi2Discard,
+        Status::Error => fmi2Error,
+        Status::Fatal => fmi2Fatal,
+    }
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// The one guard every export with an instance passes through.
+fn guard(
+    c: fmi2Component,
+    function: &'static str,
+    allowed: Allowed,
+    body: impl FnOnce(&mut Instance) -> Outcome,
+) -> fmi2Status {
+    if c.is_null() {
+        // No instance, so no logger to tell.
+        return fmi2Error;
+    }
+    // SAFETY: a non-NULL fmi2Component is, by the FMI contract, a pointer this library
+    // returned from fmi2Instantiate (Box::into_raw) and has not yet freed, and the importer
+    // does not call into one instance from two threads at once.
+    let instance = unsafe { &mut *(c as *mut Instance) };
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        instance.begin(function, allowed)?;
+        if instance.logs(Category::Calls) {
+            instance.log(Status::Ok, Category::Calls, "called");
+        }
+        body(instance)
+    }));
+    to_c(match result {
+        Ok(outcome) => instance.end(outcome),
+        Err(payload) => instance.panicked(&panic_text(&*payload)),
+    })
+}
+
+/// A C array of `n` elements as a slice; NULL with `n > 0` is an error naming the argument.
+///
+/// # Safety
+/// A non-NULL `ptr` must point to `n` initialised elements that stay valid for `'a`.
+unsafe fn slice<'a, T>(
+    instance: &Instance,
+    ptr: *const T,
+    n: usize,
+    name: &str,
+) -> Result<&'a [T], Status> {
+    if n == 0 {
+        Ok(&[])
+    } else if ptr.is_null() {
+        Err(instance.fail(
+            Status::Error,
+            &format!("argument {name} is NULL while its length is {n}"),
+        ))
+    } else {
+        // SAFETY: non-NULL, and the caller guarantees n valid elements.
+        Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+    }
+}
+
+/// As [`slice`], for an output array.
+///
+/// # Safety
+/// A non-NULL `ptr` must point to `n` writable elements that stay valid for `'a`.
+unsafe fn slice_mut<'a, T>(
+    instance: &Instance,
+    ptr: *mut T,
+    n: usize,
+    name: &str,
+) -> Result<&'a mut [T], Status> {
+    if n == 0 {
+        Ok(&mut [])
+    } else if ptr.is_null() {
+        Err(instance.fail(
+            Status::Error,
+            &format!("argument {name} is NULL while its length is {n}"),
+        ))
+    } else {
+        // SAFETY: non-NULL, and the caller guarantees n writable elements.
+        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+    }
+}
+
+/// A non-NULL pointer to one output value, or an error naming it.
+fn out<'a, T>(instance: &Instance, ptr: *mut T, name: &str) -> Result<&'a mut T, Status> {
+    if ptr.is_null() {
+        return Err(instance.fail(Status::Error, &format!("argument {name} is NULL")));
+    }
+    // SAFETY: non-NULL, and the FMI contract makes it point to one writable value.
+    Ok(unsafe { &mut *ptr })
+}
+
+/// Parse a resource location URI (`file:///path`, `file:/path` or `file://localhost/path`,
+/// percent-encoded) into a path.
+pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
+    let rest = uri
+        .strip_prefix("file:")
+        .ok_or_else(|| format!("\"{uri}\" is not a file: URI"))?;
+    let path = if let Some(after) = rest.strip_prefix("//") {
+        let slash = after
+            .find('/')
+            .ok_or_else(|| format!("\"{uri}\" has no path after the authority"))?;
+        let host = &after[..slash];
+        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+            return Err(format!("\"{uri}\" names the remote host \"{host}\""));
+        }
+        &after[slash..]
+    } else if rest.starts_with('/') {
+        rest
+    } else {
+        return Err(format!("\"{uri}\" is not an absolute file: URI"));
+    };
+    let bytes = path.as_bytes();
+    let mut decoded = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok())
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
+                .ok_or_else(|| format!("\"{uri}\" has a malformed percent escape at byte {i}"))?;
+            decoded.push(hex);
+            i += 3;
+        } else {
+            decoded.push(bytes[i]);
+            i += 1;
+        }
+    }
+    let s = String::from_utf8(decoded).map_err(|_| format!("\"{uri}\" is not UTF-8 once decoded"))?;
+    Ok(PathBuf::from(s))
+}
+
+/// A string argument, or `None` for NULL.
+///
+/// # Safety
+/// A non-NULL `s` must point to a NUL-terminated string.
+unsafe fn c_str<'a>(s: fmi2String) -> Option<&'a str> {
+    if s.is_null() {
+        None
+    } else {
+        // SAFETY: non-NULL and NUL-terminated by the FMI contract.
+        Some(unsafe { CStr::from_ptr(s) }.to_str().unwrap_or("<not UTF-8>"))
+    }
+}
+
+/// The logger callback as a sink for [`Instance`] messages.
+fn sink(
+    logger: fmi2CallbackLogger,
+    env: fmi2ComponentEnvironment,
+    name: &str,
+) -> crate::instance::LogSink {
+    let name = CString::new(name).unwrap_or_default();
+    Box::new(move |status, category, message| {
+        let category = CString::new(category.name()).unwrap_or_default();
+        let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        // SAFETY: the importer's logger takes these five arguments plus the varargs of the
+        // format; "%s" with one C string consumes exactly the one vararg given. The strings
+        // live until the call returns.
+        unsafe {
+            logger(
+                env,
+                name.as_ptr(),
+                to_c(status),
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            )
+        }
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Inquire platform and version (no instance).
+
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+// ---------------------------------------------------------------------------------------
+// Creation and destruction.
+
+/// # Safety
+/// The arguments follow the FMI 2.0 contract of `fmi2Instantiate`: strings are NULL or
+/// NUL-terminated, `functions` is NULL or points to a callbacks struct.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let made = catch_unwind(|| {
+        if functions.is_null() {
+            return None;
+        }
+        // SAFETY: non-NULL, and points to a callbacks struct; it is copied, as the
+        // importer may free it after this call.
+        let callbacks = unsafe { *functions };
+        let logger = callbacks.logger?;
+        // SAFETY: NULL or NUL-terminated strings, by the FMI contract.
+        let (name, guid, resources) = unsafe {
+            (
+                c_str(instanceName),
+                c_str(fmuGUID),
+                c_str(fmuResourceLocation),
+            )
+        };
+        let reporter = sink(
+            logger,
+            callbacks.componentEnvironment,
+            name.unwrap_or(""),
+        );
+        let refuse = |why: String| {
+            reporter(
+                Status::Error,
+                Category::StatusError,
+                &format!("fmi2Instantiate: {why}"),
+            );
+            None
+        };
+        let name = match name {
+            Some(n) if !n.is_empty() => n,
+            Some(_) => return refuse("instanceName is empty".into()),
+            None => return refuse("instanceName is NULL".into()),
+        };
+        if callbacks.allocateMemory.is_none() || callbacks.freeMemory.is_none() {
+            return refuse(
+                "the callbacks allocateMemory and freeMemory must not be NULL (FMI 2.0 section 2.1.5)"
+                    .into(),
+            );
+        }
+        if fmuType != fmi2CoSimulation {
+            return refuse(format!(
+                "fmuType = {fmuType}: this FMU supports Co-Simulation (fmi2CoSimulation = 1) only"
+            ));
+        }
+        let expected = model_description::guid();
+        match guid {
+            Some(g) if g == expected => {}
+            Some(g) => {
+                return refuse(format!(
+                    "fmuGUID \"{g}\" does not match this FMU's \"{expected}\""
+                ))
+            }
+            None => return refuse("fmuGUID is NULL".into()),
+        }
+        if let Some(uri) = resources {
+            if let Err(why) = resource_path(uri) {
+                return refuse(format!("fmuResourceLocation: {why}"));
+            }
+        }
+        let sink = sink(logger, callbacks.componentEnvironment, name);
+        Some(Box::new(Instance::new(name, sink, loggingOn != fmi2False)))
+    });
+    match made {
+        Ok(Some(instance)) => Box::into_raw(instance) as fmi2Component,
+        _ => std::ptr::null_mut(),
+    }
+}
+
+/// # Safety
+/// `c` is NULL or an instance from `fmi2Instantiate` that is not used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: c came from Box::into_raw in fmi2Instantiate and is freed only once, by the
+    // FMI contract.
+    let instance = unsafe { Box::from_raw(c as *mut Instance) };
+    let _ = catch_unwind(AssertUnwindSafe(move || drop(instance)));
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `categories` points to `nCategories` strings.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    guard(c, "fmi2SetDebugLogging", allowed::SET_DEBUG_LOGGING, |i| {
+        // SAFETY: the importer passes nCategories valid strings.
+        let cats = unsafe { slice(i, categories, nCategories, "categories") }?;
+        let mut names = Vec::with_capacity(cats.len());
+        for (k, s) in cats.iter().enumerate() {
+            // SAFETY: NULL or NUL-terminated, by the FMI contract.
+            match unsafe { c_str(*s) } {
+                Some(s) => names.push(s),
+                None => {
+                    return Err(i.fail(Status::Error, &format!("categories[{k}] is NULL")))
+                }
+            }
+        }
+        i.set_debug_logging(loggingOn != fmi2False, &names)
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Initialisation, termination and reset.
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    guard(c, "fmi2SetupExperiment", allowed::SETUP_EXPERIMENT, |i| {
+        i.setup_experiment(
+            (toleranceDefined != fmi2False).then_some(tolerance),
+            startTime,
+            (stopTimeDefined != fmi2False).then_some(stopTime),
+        )
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        "fmi2EnterInitializationMode",
+        allowed::ENTER_INITIALIZATION_MODE,
+        |i| i.enter_initialization_mode(),
+    )
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        "fmi2ExitInitializationMode",
+        allowed::EXIT_INITIALIZATION_MODE,
+        |i| i.exit_initialization_mode(),
+    )
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    guard(c, "fmi2Terminate", allowed::TERMINATE, |i| i.terminate())
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    guard(c, "fmi2Reset", allowed::RESET, |i| i.reset())
+}
+
+// ---------------------------------------------------------------------------------------
+// Getting and setting values.
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(c, "fmi2GetReal", allowed::GET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        i.get_real(vrs, values)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guard(c, "fmi2GetInteger", allowed::GET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        i.get_integer(vrs, values)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guard(c, "fmi2GetBoolean", allowed::GET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        let mut flags = vec![false; nvr];
+        let status = i.get_boolean(vrs, &mut flags)?;
+        for (v, f) in values.iter_mut().zip(flags) {
+            *v = if f { fmi2True } else { fmi2False };
+        }
+        Ok(status)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guard(c, "fmi2GetString", allowed::GET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, _) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        i.strings(vrs)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    guard(c, "fmi2SetReal", allowed::SET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice(i, value, nvr, "value")?) };
+        i.set_real(vrs, values)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    guard(c, "fmi2SetInteger", allowed::SET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice(i, value, nvr, "value")?) };
+        i.set_integer(vrs, values)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    guard(c, "fmi2SetBoolean", allowed::SET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice(i, value, nvr, "value")?) };
+        let flags: Vec<bool> = values.iter().map(|v| *v != fmi2False).collect();
+        i.set_boolean(vrs, &flags)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `vr` and `value` point to `nvr` elements.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    guard(c, "fmi2SetString", allowed::SET, |i| {
+        // SAFETY: the importer passes nvr elements in each array.
+        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice(i, value, nvr, "value")?) };
+        if let Some(k) = values.iter().position(|s| s.is_null()) {
+            return Err(i.fail(Status::Error, &format!("value[{k}] is a NULL string")));
+        }
+        i.strings(vrs)
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// FMU state, directional derivatives and input/output derivatives: not provided yet, and
+// the capability flags of the modelDescription.xml say so.
+
+fn unsupported(i: &mut Instance, flag: &str) -> Outcome {
+    Err(i.fail(
+        Status::Error,
+        &format!("not supported by this FMU ({flag} = false in its modelDescription.xml)"),
+    ))
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, _state: *mut fmi2FMUstate) -> fmi2Status {
+    guard(c, "fmi2GetFMUstate", allowed::FMU_STATE, |i| {
+        unsupported(i, "canGetAndSetFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _state: fmi2FMUstate) -> fmi2Status {
+    guard(c, "fmi2SetFMUstate", allowed::FMU_STATE, |i| {
+        unsupported(i, "canGetAndSetFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _state: *mut fmi2FMUstate) -> fmi2Status {
+    guard(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |i| {
+        unsupported(i, "canGetAndSetFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    _state: fmi2FMUstate,
+    _size: *mut usize,
+) -> fmi2Status {
+    guard(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |i| {
+        unsupported(i, "canSerializeFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    _state: fmi2FMUstate,
+    _bytes: *mut fmi2Byte,
+    _size: usize,
+) -> fmi2Status {
+    guard(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |i| {
+        unsupported(i, "canSerializeFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    _bytes: *const fmi2Byte,
+    _size: usize,
+    _state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |i| {
+        unsupported(i, "canSerializeFMUstate")
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _vUnknown_ref: *const fmi2ValueReference,
+    _nUnknown: usize,
+    _vKnown_ref: *const fmi2ValueReference,
+    _nKnown: usize,
+    _dvKnown: *const fmi2Real,
+    _dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        "fmi2GetDirectionalDerivative",
+        allowed::DIRECTIONAL_DERIVATIVE,
+        |i| unsupported(i, "providesDirectionalDerivative"),
+    )
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *const fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        "fmi2SetRealInputDerivatives",
+        allowed::SET_INPUT_DERIVATIVES,
+        |i| unsupported(i, "canInterpolateInputs"),
+    )
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        "fmi2GetRealOutputDerivatives",
+        allowed::GET_OUTPUT_DERIVATIVES,
+        |i| unsupported(i, "maxOutputDerivativeOrder > 0"),
+    )
+}
+
+// ---------------------------------------------------------------------------------------
+// Stepping and status.
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    guard(c, "fmi2DoStep", allowed::DO_STEP, |i| {
+        i.do_step(currentCommunicationPoint, communicationStepSize)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    guard(c, "fmi2CancelStep", allowed::CANCEL_STEP, |_| Ok(Status::Ok))
+}
+
+fn no_such_status(i: &Instance, kind: fmi2StatusKind) -> Outcome {
+    Err(i.fail(
+        Status::Discard,
+        &format!("status kind {kind} is not available from this function (fmi2DoStep never returns fmi2Pending)"),
+    ))
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `value` points to one writable value.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    guard(c, "fmi2GetStatus", allowed::GET_STATUS, |i| {
+        out(i, value, "value")?;
+        no_such_status(i, s)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `value` points to one writable value.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(c, "fmi2GetRealStatus", allowed::GET_STATUS, |i| {
+        let v = out(i, value, "value")?;
+        if s == fmi2LastSuccessfulTime {
+            *v = i.last_successful_time();
+            Ok(Status::Ok)
+        } else {
+            no_such_status(i, s)
+        }
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `value` points to one writable value.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guard(c, "fmi2GetIntegerStatus", allowed::GET_STATUS, |i| {
+        out(i, value, "value")?;
+        no_such_status(i, s)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `value` points to one writable value.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guard(c, "fmi2GetBooleanStatus", allowed::GET_STATUS, |i| {
+        let v = out(i, value, "value")?;
+        if s == fmi2Terminated {
+            // The FMU never asks to end the simulation.
+            *v = fmi2False;
+            Ok(Status::Ok)
+        } else {
+            no_such_status(i, s)
+        }
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `value` points to one writable value.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guard(c, "fmi2GetStringStatus", allowed::GET_STATUS, |i| {
+        out(i, value, "value")?;
+        no_such_status(i, s)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resource_uris_parse_in_every_form_fmi_allows() {
+        for uri in [
+            "file:///tmp/a%20b/resources",
+            "file:/tmp/a%20b/resources",
+            "file://localhost/tmp/a%20b/resources",
+        ] {
+            assert_eq!(resource_path(uri).unwrap(), PathBuf::from("/tmp/a b/resources"), "{uri}");
+        }
+        for bad in [
+            "http://x/y",
+            "file:relative",
+            "file://server/share",
+            "file:///bad%2",
+            "file:///bad%zz",
+            "/plain/path",
+        ] {
+            assert!(resource_path(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,273 @@
+//! The modelDescription.xml, generated with quick-xml from the one declaration of the
+//! variables (`variables::VARIABLES`). It is deterministic: no date, no host, and a GUID
+//! that is a hash of the rest of the document.
+
+use crate::instance::{Category, DEFAULT_TOLERANCE};
+use crate::variables::{self, Access, Causality, Variable, VARIABLES};
+use quick_xml::events::{BytesDecl, Event};
+use quick_xml::Writer;
+use sha2::{Digest, Sha256};
+use std::io::{self, Cursor};
+
+pub const MODEL_NAME: &str = "VibratingValve";
+pub const MODEL_IDENTIFIER: &str = "VibratingValve";
+pub const DESCRIPTION: &str = "Proportional spool valve on a vibrating frame, with the volumes \
+before and after it and a throttle to tank (seed eq. 6 of 'Identification of pressure \
+pulsation spectrum in a hydraulic system with a vibrating proportional valve', JVC 2023)";
+
+/// The default experiment of issue 2: 2 s at a communication step of 1e-4 s.
+pub const DEFAULT_STOP_TIME: f64 = 2.0;
+pub const DEFAULT_STEP_SIZE: f64 = 1e-4;
+
+/// A number as the XML writes it: the shortest text that reads back to the same f64.
+pub fn number(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The one-based indices into ModelVariables of the variables with causality `c`.
+fn indices(c: Causality) -> impl Iterator<Item = usize> {
+    VARIABLES
+        .iter()
+        .enumerate()
+        .filter(move |(_, v)| v.causality == c)
+        .map(|(i, _)| i + 1)
+}
+
+/// Outputs that depend on an input without delay (direct feedthrough), as one-based indices
+/// of those inputs. Only the valve flow does: with `relative_opening`, its orifice opening
+/// is `X - w cos(alpha)`. The structure cannot depend on a parameter value, so the
+/// dependency is declared in both forms.
+fn output_dependencies(v: &Variable) -> Vec<usize> {
+    if v.name == "Q_v" {
+        vec![variables::by_name("w").expect("w is declared").0 as usize + 1]
+    } else {
+        Vec::new()
+    }
+}
+
+fn document(guid: &str) -> io::Result<Vec<u8>> {
+    let mut w = Writer::new_with_indent(Cursor::new(Vec::new()), b' ', 2);
+    w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
+    w.create_element("fmiModelDescription")
+        .with_attributes([
+            ("fmiVersion", "2.0"),
+            ("modelName", MODEL_NAME),
+            ("guid", guid),
+            ("description", DESCRIPTION),
+            ("generationTool", concat!("vibrating_valve ", env!("CARGO_PKG_VERSION"))),
+            ("version", env!("CARGO_PKG_VERSION")),
+            ("variableNamingConvention", "flat"),
+            ("numberOfEventIndicators", "0"),
+        ])
+        .write_inner_content(|w| {
+            w.create_element("CoSimulation")
+                .with_attributes([
+                    ("modelIdentifier", MODEL_IDENTIFIER),
+                    ("needsExecutionTool", "false"),
+                    ("canHandleVariableCommunicationStepSize", "true"),
+                    ("canInterpolateInputs", "false"),
+                    ("maxOutputDerivativeOrder", "0"),
+                    ("canRunAsynchronuously", "false"),
+                    ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                    ("canNotUseMemoryManagementFunctions", "true"),
+                    ("canGetAndSetFMUstate", "false"),
+                    ("canSerializeFMUstate", "false"),
+                    ("providesDirectionalDerivative", "false"),
+                ])
+                .write_empty()?;
+            w.create_element("UnitDefinitions").write_inner_content(|w| {
+                for u in variables::units() {
+                    w.create_element("Unit")
+                        .with_attribute(("name", u.name))
+                        .write_inner_content(|w| {
+                            let mut base: Vec<(&str, String)> = [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)]
+                                .into_iter()
+                                .filter(|(_, e)| *e != 0)
+                                .map(|(k, e)| (k, e.to_string()))
+                                .collect();
+                            if u.factor != 1.0 {
+                                base.push(("factor", number(u.factor)));
+                            }
+                            w.create_element("BaseUnit")
+                                .with_attributes(base.iter().map(|(k, v)| (*k, v.as_str())))
+                                .write_empty()?;
+                            if let Some(d) = &u.display {
+                                w.create_element("DisplayUnit")
+                                    .with_attributes([("name", d.name), ("factor", &number(d.factor))])
+                                    .write_empty()?;
+                            }
+                            Ok(())
+                        })?;
+                }
+                Ok(())
+            })?;
+            w.create_element("LogCategories").write_inner_content(|w| {
+                for c in Category::ALL {
+                    w.create_element("Category")
+                        .with_attributes([("name", c.name()), ("description", c.description())])
+                        .write_empty()?;
+                }
+                Ok(())
+            })?;
+            w.create_element("DefaultExperiment")
+                .with_attributes([
+                    ("startTime", "0"),
+                    ("stopTime", &number(DEFAULT_STOP_TIME)),
+                    ("tolerance", &number(DEFAULT_TOLERANCE)),
+                    ("stepSize", &number(DEFAULT_STEP_SIZE)),
+                ])
+                .write_empty()?;
+            w.create_element("ModelVariables").write_inner_content(|w| {
+                for (vr, v) in VARIABLES.iter().enumerate() {
+                    scalar_variable(w, vr, v)?;
+                }
+                Ok(())
+            })?;
+            w.create_element("ModelStructure").write_inner_content(|w| {
+                w.create_element("Outputs").write_inner_content(|w| {
+                    for i in indices(Causality::Output) {
+                        let deps: Vec<String> =
+                            output_dependencies(&VARIABLES[i - 1]).iter().map(|d| d.to_string()).collect();
+                        w.create_element("Unknown")
+                            .with_attributes([("index", i.to_string().as_str()), ("dependencies", &deps.join(" "))])
+                            .write_empty()?;
+                    }
+                    Ok(())
+                })?;
+                // The initial outputs depend on every known (the equilibrium involves all
+                // parameters and the start inputs), which an absent `dependencies` says.
+                w.create_element("InitialUnknowns").write_inner_content(|w| {
+                    for i in indices(Causality::Output) {
+                        w.create_element("Unknown")
+                            .with_attribute(("index", i.to_string().as_str()))
+                            .write_empty()?;
+                    }
+                    Ok(())
+                })?;
+                Ok(())
+            })?;
+            Ok(())
+        })?;
+    let mut bytes = w.into_inner().into_inner();
+    bytes.push(b'\n');
+    Ok(bytes)
+}
+
+fn scalar_variable<W: io::Write>(w: &mut Writer<W>, vr: usize, v: &Variable) -> io::Result<()> {
+    let vr = vr.to_string();
+    w.create_element("ScalarVariable")
+        .with_attributes([
+            ("name", v.name),
+            ("valueReference", &vr),
+            ("description", v.description),
+            ("causality", v.causality.as_str()),
+            ("variability", v.variability.as_str()),
+        ])
+        .write_inner_content(|w| {
+            let mut attrs: Vec<(&str, String)> = Vec::new();
+            if let Some(u) = v.unit {
+                attrs.push(("unit", u.name.into()));
+                if let Some(d) = &u.display {
+                    attrs.push(("displayUnit", d.name.into()));
+                }
+            }
+            match v.access {
+                Access::Real { start, .. } => {
+                    if let Some(min) = v.range.min() {
+                        attrs.push(("min", number(min)));
+                    }
+                    if let Some(max) = v.range.max() {
+                        attrs.push(("max", number(max)));
+                    }
+                    if let Some(s) = start {
+                        attrs.push(("start", number(s)));
+                    }
+                }
+                Access::Integer { start, .. } => {
+                    if let Some(min) = v.range.min() {
+                        attrs.push(("min", (min as i32).to_string()));
+                    }
+                    if let Some(max) = v.range.max() {
+                        attrs.push(("max", (max as i32).to_string()));
+                    }
+                    attrs.push(("start", start.to_string()));
+                }
+                Access::Boolean { start, .. } => attrs.push(("start", start.to_string())),
+            }
+            w.create_element(v.type_name())
+                .with_attributes(attrs.iter().map(|(k, v)| (*k, v.as_str())))
+                .write_empty()?;
+            Ok(())
+        })?;
+    Ok(())
+}
+
+/// The GUID: a hash of the document written with a placeholder GUID, so that any change to
+/// the interface changes it and nothing else does.
+pub fn guid() -> String {
+    let body = document("").expect("writing to memory cannot fail");
+    let hash = Sha256::digest(&body);
+    let h: String = hash[..16].iter().map(|b| format!("{b:02x}")).collect();
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &h[0..8],
+        &h[8..12],
+        &h[12..16],
+        &h[16..20],
+        &h[20..32]
+    )
+}
+
+/// The modelDescription.xml of the FMU.
+pub fn xml() -> String {
+    let bytes = document(&guid()).expect("writing to memory cannot fail");
+    String::from_utf8(bytes).expect("the document is UTF-8")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_committed_copy_is_current() {
+        let committed = include_str!("../modelDescription/modelDescription.xml");
+        assert!(
+            committed == xml(),
+            "modelDescription/modelDescription.xml is stale: run `cargo run --release -- package`, \
+             which rewrites it, and commit the result"
+        );
+    }
+
+    #[test]
+    fn it_is_deterministic_and_ascii() {
+        assert_eq!(xml(), xml());
+        assert!(xml().is_ascii());
+        assert_eq!(guid().len(), 38);
+    }
+
+    #[test]
+    fn numbers_round_trip() {
+        for x in [0.0, 1.55e-12, 0.0344, 4884.0, 1.2e-4, 2.2744e6, 1e-6, 1.0 / 60.0] {
+            assert_eq!(number(x).parse::<f64>().unwrap(), x);
+        }
+    }
+
+    /// Every value reference in the XML is the variable's index, read back from the XML.
+    #[test]
+    fn value_references_and_structure_indices_match_the_table() {
+        let x = xml();
+        for (vr, v) in VARIABLES.iter().enumerate() {
+            let needle = format!("name=\"{}\" valueReference=\"{vr}\"", v.name);
+            assert!(x.contains(&needle), "{needle}");
+        }
+        let outputs = x.split("<Outputs>").nth(1).unwrap().split("</Outputs>").next().unwrap();
+        for name in ["p1", "p2", "X", "V", "Q_v", "Q_t"] {
+            let (vr, _) = variables::by_name(name).unwrap();
+            assert!(outputs.contains(&format!("index=\"{}\"", vr + 1)), "{name}");
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Packaging: the `.fmu` archive (a zip with the modelDescription.xml, the shared library
+//! and the documentation), and the committed copy of the modelDescription.xml.
+
+use crate::model_description::{self, MODEL_IDENTIFIER};
+use crate::variables::{Access, VARIABLES};
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use zip::write::SimpleFileOptions;
+
+/// The paper the model comes from.
+pub const REFERENCE: &str = "Identification of pressure pulsation spectrum in a hydraulic system \
+with a vibrating proportional valve. Journal of Vibration and Control, 2023. \
+DOI 10.1177/10775463231215103";
+
+#[derive(Debug, thiserror::Error)]
+pub enum PackageError {
+    #[error("the FMU's shared library {0} does not exist: build it with `cargo build --release`")]
+    MissingLibrary(PathBuf),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("writing the archive: {0}")]
+    Zip(#[from] zip::result::ZipError),
+}
+
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> PackageError + '_ {
+    move |source| PackageError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// `documentation/index.html`: what the model is, its variables with units, the paper.
+pub fn documentation() -> String {
+    let mut rows = String::new();
+    for (vr, v) in VARIABLES.iter().enumerate() {
+        let start = match v.access {
+            Access::Real { start: Some(x), .. } => model_description::number(x),
+            Access::Real { start: None, .. } => String::new(),
+            Access::Integer { start, .. } => start.to_string(),
+            Access::Boolean { start, .. } => start.to_string(),
+        };
+        let unit = v.unit.map(|u| u.name).unwrap_or("1");
+        rows += &format!(
+            "<tr><td><code>{}</code></td><td>{vr}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            escape(v.name),
+            v.causality.as_str(),
+            v.variability.as_str(),
+            v.type_name(),
+            escape(unit),
+            start,
+            escape(v.description)
+        );
+    }
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{MODEL_IDENTIFIER}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:2px 6px}}</style>
+</head><body>
+<h1>{MODEL_IDENTIFIER}</h1>
+<p>{description}</p>
+<p>A pump (flow <code>Q_p</code>, internal leakage <code>a_p1 p1</code>) feeds volume 1
+(<code>p1</code>, capacitance <code>c_k1</code>), which drains through one metering edge of a
+proportional spool valve into volume 2 (<code>p2</code>, <code>c_k2</code>), which drains
+through a throttle to tank. The valve body vibrates with displacement <code>w</code> along its
+mounting direction, at the angle <code>alpha</code> to the spool axis; the spool is excited
+through its centring spring and the viscous film. The states are the spool position
+<code>X</code>, its velocity <code>V</code>, and <code>p1</code>, <code>p2</code>.</p>
+<pre>
+m X''      = F_M - b (X' - w' cos(alpha)) - F_d - c (X - w cos(alpha))
+c_k1 p1'   = Q_p - Q_v - a_p1 p1
+c_k2 p2'   = Q_v - Q_t
+b   = pi d_t l mu / h
+A_x = 4 (1/2) s_s o^2 / x_m,  o = max(0, X - x_p)  (or X - w cos(alpha) - x_p)
+F_d = (0.72 / sqrt(zeta)) A_x (p1 - p2)
+Q_v = C_v A_x sqrt(2/rho) regRoot(p1 - p2, p_reg)
+Q_t = C_q1 A_a sqrt(2/rho) regRoot(p2, p_reg),   regRoot(x, d) = x / (x^2 + d^2)^(1/4)
+</pre>
+<p>The solver inside the FMU is adaptive (Dormand-Prince 5(4), switching to the L-stable
+Rosenbrock method RODAS4 when the problem turns stiff); its relative tolerance comes from
+<code>fmi2SetupExperiment</code> (default {tol}). Inputs are held constant over each
+communication step.</p>
+<h2>Variables</h2>
+<table><tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}</table>
+<h2>Reference</h2>
+<p>{reference}</p>
+</body></html>
+"#,
+        description = escape(model_description::DESCRIPTION),
+        tol = model_description::number(crate::instance::DEFAULT_TOLERANCE),
+        reference = escape(REFERENCE),
+    )
+}
+
+/// The shared library next to the running executable (`target/<profile>/`).
+pub fn built_library() -> Result<PathBuf, PackageError> {
+    let exe = std::env::current_exe().map_err(|e| PackageError::Io {
+        path: PathBuf::from("current executable"),
+        source: e,
+    })?;
+    let dir = exe.parent().unwrap_or(Path::new("."));
+    // Test and bench executables live one level deeper, in target/<profile>/deps.
+    for candidate in [dir.to_path_buf(), dir.join("..")] {
+        let lib = candidate.join("libvibrating_valve.so");
+        if lib.exists() {
+            return Ok(lib);
+        }
+    }
+    Err(PackageError::MissingLibrary(dir.join("libvibrating_valve.so")))
+}
+
+/// Write `<root>/fmu/VibratingValve.fmu` around `library`, and refresh
+/// `<root>/modelDescription/modelDescription.xml`. Returns the path of the FMU.
+pub fn package(root: &Path, library: &Path) -> Result<PathBuf, PackageError> {
+    if !library.exists() {
+        return Err(PackageError::MissingLibrary(library.to_owned()));
+    }
+    let xml = model_description::xml();
+    let copy_dir = root.join("modelDescription");
+    fs::create_dir_all(&copy_dir).map_err(io_at(&copy_dir))?;
+    let copy = copy_dir.join("modelDescription.xml");
+    if fs::read_to_string(&copy).ok().as_deref() != Some(xml.as_str()) {
+        fs::write(&copy, &xml).map_err(io_at(&copy))?;
+    }
+
+    let so = fs::read(library).map_err(io_at(library))?;
+    let fmu_dir = root.join("fmu");
+    fs::create_dir_all(&fmu_dir).map_err(io_at(&fmu_dir))?;
+    let path = fmu_dir.join(format!("{MODEL_IDENTIFIER}.fmu"));
+    let tmp = fmu_dir.join(format!(".{MODEL_IDENTIFIER}.fmu.part"));
+    let file = fs::File::create(&tmp).map_err(io_at(&tmp))?;
+    let mut zip = zip::ZipWriter::new(file);
+    // A fixed timestamp keeps the archive reproducible.
+    let options = SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default());
+    let docs = documentation();
+    let entries: [(String, &[u8]); 3] = [
+        ("modelDescription.xml".into(), xml.as_bytes()),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so),
+        ("documentation/index.html".into(), docs.as_bytes()),
+    ];
+    for (name, bytes) in entries.iter() {
+        let opts = if name.ends_with(".so") {
+            options.unix_permissions(0o755)
+        } else {
+            options.unix_permissions(0o644)
+        };
+        zip.start_file(name.as_str(), opts)?;
+        zip.write_all(bytes).map_err(io_at(&tmp))?;
+    }
+    zip.finish()?;
+    fs::rename(&tmp, &path).map_err(io_at(&path))?;
+    Ok(path)
+}

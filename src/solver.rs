@@ -1,0 +1,1859 @@
+//! Embedded, allocation-free adaptive ODE integrator for small systems.
+//!
+//! The integrator works on nalgebra fixed-size types (`SVector<f64, N>`,
+//! `SMatrix<f64, N, N>`), never touches the heap and is plain `Copy` data, so
+//! its whole state can be saved and restored by copying it.
+//!
+//! Two embedded methods are used and switched automatically (in the spirit of
+//! LSODA):
+//!
+//! * Dormand-Prince 5(4) (DOPRI5, explicit, FSAL, 6 new right-hand-side
+//!   evaluations per step) for non-stiff phases, with the stiffness detection of
+//!   Hairer's `dopri5.f`;
+//! * RODAS4 (L-stable Rosenbrock method of order 4(3), one LU decomposition of
+//!   `I/(gamma h) - J` per step) for stiff phases.
+//!
+//! References:
+//! * [HNW I] E. Hairer, S.P. Norsett, G. Wanner: Solving Ordinary Differential
+//!   Equations I, Nonstiff Problems, 2nd ed., Springer 1993.
+//! * [HW II] E. Hairer, G. Wanner: Solving Ordinary Differential Equations II,
+//!   Stiff and Differential-Algebraic Problems, 2nd ed., Springer 1996.
+//! * Hairer's Fortran codes `dopri5.f` and `rodas.f` (University of Geneva).
+//!
+//! The module knows nothing of the physics of the system it integrates.
+
+use nalgebra::{SMatrix, SVector};
+
+/// dy/dt = f(t, y) with an analytic (or otherwise supplied) Jacobian.
+pub trait OdeSystem<const N: usize> {
+    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+    /// Returns (df/dy, df/dt) at (t, y).
+    fn jacobian(&self, t: f64, y: &SVector<f64, N>) -> (SMatrix<f64, N, N>, SVector<f64, N>);
+}
+
+/// Integration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Explicit Dormand-Prince 5(4), for non-stiff phases.
+    DormandPrince54,
+    /// Linearly implicit (Rosenbrock) RODAS4, for stiff phases.
+    Rodas4,
+}
+
+/// Work counters, accumulated since construction or the last `reset()`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Evaluations of `OdeSystem::rhs`.
+    pub rhs_evals: u64,
+    /// Evaluations of `OdeSystem::jacobian`.
+    pub jacobian_evals: u64,
+    /// LU decompositions of the RODAS4 iteration matrix.
+    pub lu_decompositions: u64,
+    /// Accepted steps (both methods).
+    pub accepted_steps: u64,
+    /// Rejected step attempts (error too large, non-finite stage or singular matrix).
+    pub rejected_steps: u64,
+    /// Number of switches to the stiff method RODAS4, including the choice of
+    /// RODAS4 for the first step by the initial stiffness test.
+    pub stiff_switches: u64,
+}
+
+/// Error tolerances.
+///
+/// A step is accepted when Hairer's weighted RMS norm of the local error
+/// estimate `e` is at most one:
+///
+/// ```text
+/// err = sqrt( 1/N * sum_i ( e_i / sk_i )^2 ),   sk_i = atol_i + rtol * max(|y_i|, |ynew_i|)
+/// ```
+///
+/// where `y` is the state at the start and `ynew` the state at the end of the
+/// step ([HNW I], II.4, eq. (4.11); see [`error_norm`]). Every `sk_i` must be
+/// positive, i.e. use `atol_i > 0` (and `rtol >= 0`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances<const N: usize> {
+    pub rtol: f64,
+    pub atol: SVector<f64, N>,
+}
+
+/// Errors of [`Integrator::advance`]. On any error the state passed to
+/// `advance` is left unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    #[error("step size {h:e} s underflowed at t = {t} s")]
+    StepSizeUnderflow { t: f64, h: f64 },
+    #[error("non-finite state or derivative at t = {t} s")]
+    NonFinite { t: f64 },
+    #[error("more than {max_steps} steps between t = {t_start} s and t = {t_end} s")]
+    TooManySteps {
+        t_start: f64,
+        t_end: f64,
+        max_steps: u64,
+    },
+    #[error("singular iteration matrix at t = {t} s")]
+    SingularMatrix { t: f64 },
+}
+
+// ---------------------------------------------------------------------------
+// Method coefficients
+// ---------------------------------------------------------------------------
+
+/// Dormand-Prince 5(4) coefficients, [HNW I] II.5, Table 5.2 (identical to
+/// Hairer's `dopri5.f`). `e_i = b_i - bhat_i` are the error coefficients
+/// (b2 = e2 = 0, and the 7th stage is the FSAL stage f(t + h, ynew)).
+struct Dopri5Tableau {
+    c2: f64,
+    c3: f64,
+    c4: f64,
+    c5: f64,
+    a21: f64,
+    a31: f64,
+    a32: f64,
+    a41: f64,
+    a42: f64,
+    a43: f64,
+    a51: f64,
+    a52: f64,
+    a53: f64,
+    a54: f64,
+    a61: f64,
+    a62: f64,
+    a63: f64,
+    a64: f64,
+    a65: f64,
+    a71: f64,
+    a73: f64,
+    a74: f64,
+    a75: f64,
+    a76: f64,
+    e1: f64,
+    e3: f64,
+    e4: f64,
+    e5: f64,
+    e6: f64,
+    e7: f64,
+}
+
+const DOPRI5: Dopri5Tableau = Dopri5Tableau {
+    c2: 1.0 / 5.0,
+    c3: 3.0 / 10.0,
+    c4: 4.0 / 5.0,
+    c5: 8.0 / 9.0,
+    a21: 1.0 / 5.0,
+    a31: 3.0 / 40.0,
+    a32: 9.0 / 40.0,
+    a41: 44.0 / 45.0,
+    a42: -56.0 / 15.0,
+    a43: 32.0 / 9.0,
+    a51: 19372.0 / 6561.0,
+    a52: -25360.0 / 2187.0,
+    a53: 64448.0 / 6561.0,
+    a54: -212.0 / 729.0,
+    a61: 9017.0 / 3168.0,
+    a62: -355.0 / 33.0,
+    a63: 46732.0 / 5247.0,
+    a64: 49.0 / 176.0,
+    a65: -5103.0 / 18656.0,
+    a71: 35.0 / 384.0,
+    a73: 500.0 / 1113.0,
+    a74: 125.0 / 192.0,
+    a75: -2187.0 / 6784.0,
+    a76: 11.0 / 84.0,
+    e1: 71.0 / 57600.0,
+    e3: -71.0 / 16695.0,
+    e4: 71.0 / 1920.0,
+    e5: -17253.0 / 339200.0,
+    e6: 22.0 / 525.0,
+    e7: -1.0 / 40.0,
+};
+
+/// RODAS4 coefficients: [HW II] Sect. VI.4 (Table 4.? "RODAS"), transcribed
+/// digit for digit from subroutine `ROCOE`, coefficient set `METH = 1`, of
+/// Hairer's `rodas.f` (the same numbers are in `Rodas4Tableau` of Julia's
+/// OrdinaryDiffEq). The stages, as implemented in `rodas.f` (SLVROD), are
+///
+/// ```text
+/// (I/(gamma h) - J) k_i = f(t + c_i h, y + sum_{j<i} a_ij k_j)
+///                         + sum_{j<i} (c_ij / h) k_j + h d_i df/dt,
+/// ```
+///
+/// with c1 = 0, c5 = c6 = 1, d5 = d6 = 0. The method is stiffly accurate:
+/// `y + sum_j a_6j k_j` (computed as stage-5 argument + k5) is the embedded
+/// 3rd-order solution, `ynew = embedded + k6`, and `k6` is the error estimate.
+struct Rodas4Tableau {
+    gamma: f64,
+    c2: f64,
+    c3: f64,
+    c4: f64,
+    d1: f64,
+    d2: f64,
+    d3: f64,
+    d4: f64,
+    a21: f64,
+    a31: f64,
+    a32: f64,
+    a41: f64,
+    a42: f64,
+    a43: f64,
+    a51: f64,
+    a52: f64,
+    a53: f64,
+    a54: f64,
+    c21: f64,
+    c31: f64,
+    c32: f64,
+    c41: f64,
+    c42: f64,
+    c43: f64,
+    c51: f64,
+    c52: f64,
+    c53: f64,
+    c54: f64,
+    c61: f64,
+    c62: f64,
+    c63: f64,
+    c64: f64,
+    c65: f64,
+}
+
+const RODAS4: Rodas4Tableau = Rodas4Tableau {
+    gamma: 0.25,
+    c2: 0.386,
+    c3: 0.21,
+    c4: 0.63,
+    d1: 0.25,
+    d2: -0.1043,
+    d3: 0.1035,
+    d4: -0.362_000_000_000_002_3e-1,
+    a21: 0.1544e1,
+    a31: 0.946_678_528_081_582_6,
+    a32: 0.255_701_169_898_328_4,
+    a41: 0.331_482_518_706_852_1e1,
+    a42: 0.289_612_401_597_220_1e1,
+    a43: 0.998_641_913_997_781_7,
+    a51: 0.122_122_450_922_664_1e1,
+    a52: 0.601_913_448_128_862_9e1,
+    a53: 0.125_370_833_293_208_7e2,
+    a54: -0.687_886_036_105_895,
+    c21: -0.56688e1,
+    c31: -0.243_009_335_683_387_5e1,
+    c32: -0.206_359_915_709_191_5,
+    c41: -0.107_352_905_815_137_5,
+    c42: -0.959_456_225_102_335_5e1,
+    c43: -0.204_702_861_480_961_6e2,
+    c51: 0.749_644_331_396_764_7e1,
+    c52: -0.102_468_043_146_435_2e2,
+    c53: -0.339_999_035_281_990_5e2,
+    c54: 0.117_089_089_320_616e2,
+    c61: 0.808_324_679_592_152_2e1,
+    c62: -0.798_113_298_806_489_3e1,
+    c63: -0.315_215_943_287_437_1e2,
+    c64: 0.163_193_054_312_313_6e2,
+    c65: -0.605_881_823_883_405_4e1,
+};
+
+// ---------------------------------------------------------------------------
+// Control constants
+// ---------------------------------------------------------------------------
+
+/// Safety factor of the step-size controller.
+const SAFE: f64 = 0.9;
+/// Smallest step-size ratio h_new / h.
+const FACMIN: f64 = 0.2;
+/// Integral gain of the PI controller (Lund stabilization), value of `dopri5.f`.
+const BETA: f64 = 0.04;
+/// Floor of the previous error in the PI term (`FACOLD` of `dopri5.f`).
+const ERR_PREV_FLOOR: f64 = 1e-4;
+
+/// Step-size controller parameters of one method.
+struct Controller {
+    /// Exponent 1/(q+1) - 0.75*BETA, q = order of the embedded (lower-order) solution.
+    alpha: f64,
+    /// Largest step-size ratio h_new / h.
+    facmax: f64,
+}
+
+/// DOPRI5: q = 4.
+const DOPRI5_CTRL: Controller = Controller {
+    alpha: 1.0 / 5.0 - 0.75 * BETA,
+    facmax: 10.0,
+};
+/// RODAS4: q = 3.
+const RODAS4_CTRL: Controller = Controller {
+    alpha: 1.0 / 4.0 - 0.75 * BETA,
+    facmax: 6.0,
+};
+
+/// DOPRI5 stiffness threshold on h * lambda ([HNW I] IV.2 / `dopri5.f`).
+const STIFF_HLAMBDA: f64 = 3.25;
+/// Stiff verdicts needed before switching to RODAS4 (15 in `dopri5.f`).
+const STIFF_STEPS: u32 = 5;
+/// Consecutive non-stiff verdicts that clear the stiff count (6 in `dopri5.f`).
+const STIFF_CLEAR: u32 = 6;
+/// RODAS4 -> DOPRI5 threshold on h * rho(J) (well inside DOPRI5's stability
+/// region, which reaches about 3.3 on the negative real axis).
+const NONSTIFF_HRHO: f64 = 2.5;
+/// Consecutive accepted RODAS4 steps below `NONSTIFF_HRHO` needed to switch back.
+const NONSTIFF_STEPS: u32 = 5;
+/// Consecutive singular iteration matrices before giving up (as `rodas.f`).
+const MAX_SINGULAR: u32 = 5;
+
+/// Relative (to |t|) step-size floor: a smaller step underflows.
+const HMIN_REL: f64 = 1e-14;
+/// A final step at most this much (relative) longer than the proposal is stretched
+/// to land on t_end instead of leaving a tiny tail (as `dopri5.f`, `rodas.f`).
+const LAND_STRETCH: f64 = 1e-4;
+/// A tail shorter than this times |t_end| (the time resolution) is always merged.
+const TIME_RESOLUTION: f64 = 1e-14;
+
+/// Default limit of step attempts per `advance` call.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
+
+// ---------------------------------------------------------------------------
+// Small linear algebra helpers (stack only)
+// ---------------------------------------------------------------------------
+
+/// LU decomposition with partial (row) pivoting of a fixed-size matrix, kept on
+/// the stack. It is the algorithm of nalgebra's `SMatrix::lu()` (Doolittle with
+/// row interchanges, LAPACK `getrf` order); it is written out here because
+/// `SMatrix::lu()` for a *generic* `N` requires the bound
+/// `Const<N>: DimMin<Const<N>, Output = Const<N>>`, which would leak into the
+/// public `impl<const N: usize> Integrator<N>`.
+#[derive(Clone, Copy, Debug)]
+struct Lu<const N: usize> {
+    lu: SMatrix<f64, N, N>,
+    piv: [usize; N],
+}
+
+impl<const N: usize> Lu<N> {
+    /// Factors `a`; `None` if a pivot is zero or non-finite.
+    fn factor(mut a: SMatrix<f64, N, N>) -> Option<Self> {
+        let mut piv = [0usize; N];
+        for k in 0..N {
+            let mut p = k;
+            let mut pmax = a[(k, k)].abs();
+            for i in k + 1..N {
+                let v = a[(i, k)].abs();
+                if v > pmax {
+                    pmax = v;
+                    p = i;
+                }
+            }
+            if pmax == 0.0 || !pmax.is_finite() {
+                return None;
+            }
+            piv[k] = p;
+            if p != k {
+                a.swap_rows(k, p);
+            }
+            let inv_pivot = 1.0 / a[(k, k)];
+            for i in k + 1..N {
+                let l = a[(i, k)] * inv_pivot;
+                a[(i, k)] = l;
+                for j in k + 1..N {
+                    a[(i, j)] -= l * a[(k, j)];
+                }
+            }
+        }
+        Some(Self { lu: a, piv })
+    }
+
+    /// Solves `A x = b`.
+    fn solve(&self, mut b: SVector<f64, N>) -> SVector<f64, N> {
+        for (k, &p) in self.piv.iter().enumerate() {
+            if p != k {
+                b.swap_rows(k, p);
+            }
+        }
+        for i in 1..N {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= self.lu[(i, j)] * b[j];
+            }
+            b[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = b[i];
+            for j in i + 1..N {
+                s -= self.lu[(i, j)] * b[j];
+            }
+            b[i] = s / self.lu[(i, i)];
+        }
+        b
+    }
+}
+
+#[inline]
+fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    m.iter().all(|x| x.is_finite())
+}
+
+/// Infinity norm (largest absolute row sum).
+fn inf_norm<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
+    let mut best = 0.0f64;
+    for i in 0..N {
+        let mut s = 0.0;
+        for j in 0..N {
+            s += m[(i, j)].abs();
+        }
+        // NaN-propagating maximum.
+        if s > best || s.is_nan() {
+            best = s;
+        }
+    }
+    best
+}
+
+/// Upper bound of the spectral radius of `j`, taken in the tolerance-weighted
+/// basis so that it does not depend on the units of the state variables:
+/// with `D = diag(sk)`, `sk_i = atol_i + rtol |y_i|`, `M = D^-1 J D` is similar
+/// to `J` and `rho(J) = rho(M) <= ||M^4||_inf^(1/4) <= ||M||_inf`.
+pub fn spectral_radius_bound<const N: usize>(
+    j: &SMatrix<f64, N, N>,
+    tol: &Tolerances<N>,
+    y: &SVector<f64, N>,
+) -> f64 {
+    let mut sk = SVector::<f64, N>::zeros();
+    for (s, (a, yi)) in sk.iter_mut().zip(tol.atol.iter().zip(y.iter())) {
+        *s = a + tol.rtol * yi.abs();
+    }
+    let mut m = *j;
+    for r in 0..N {
+        for c in 0..N {
+            m[(r, c)] *= sk[c] / sk[r];
+        }
+    }
+    let n1 = inf_norm(&m);
+    if n1 == 0.0 || !n1.is_finite() {
+        return n1;
+    }
+    let ms = m / n1;
+    let m2 = ms * ms;
+    let m4 = m2 * m2;
+    n1 * inf_norm(&m4).sqrt().sqrt().min(1.0)
+}
+
+/// Hairer's weighted RMS norm of a local error estimate `e`:
+/// `sqrt(1/N sum_i (e_i / (atol_i + rtol max(|y_i|, |ynew_i|)))^2)`.
+/// A step is accepted when the result is `<= 1`.
+pub fn error_norm<const N: usize>(
+    tol: &Tolerances<N>,
+    e: &SVector<f64, N>,
+    y: &SVector<f64, N>,
+    y_new: &SVector<f64, N>,
+) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..N {
+        let sk = tol.atol[i] + tol.rtol * y[i].abs().max(y_new[i].abs());
+        let r = e[i] / sk;
+        sum += r * r;
+    }
+    (sum / N as f64).sqrt()
+}
+
+// ---------------------------------------------------------------------------
+// Single steps
+// ---------------------------------------------------------------------------
+
+/// Result of one DOPRI5 step (no error control applied yet).
+struct Dopri5Out<const N: usize> {
+    /// 5th-order solution at t + h.
+    y_new: SVector<f64, N>,
+    /// FSAL stage f(t + h, y_new).
+    k7: SVector<f64, N>,
+    /// Local error estimate (5th minus embedded 4th order solution).
+    err: SVector<f64, N>,
+    /// Stage-6 argument y6 (also at t + h) and k6 = f(t + h, y6), for the
+    /// stiffness test h * ||k7 - k6|| / ||y_new - y6||.
+    y6: SVector<f64, N>,
+    k6: SVector<f64, N>,
+}
+
+/// One Dormand-Prince step of (signed) size `h` from (t, y) with first stage
+/// `k1 = f(t, y)`; 6 evaluations of `rhs`.
+#[inline]
+fn dopri5_step<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+    k1: &SVector<f64, N>,
+) -> Dopri5Out<N> {
+    let c = &DOPRI5;
+    let k2 = sys.rhs(t + c.c2 * h, &(y + k1 * (h * c.a21)));
+    let k3 = sys.rhs(t + c.c3 * h, &(y + (k1 * c.a31 + k2 * c.a32) * h));
+    let k4 = sys.rhs(
+        t + c.c4 * h,
+        &(y + (k1 * c.a41 + k2 * c.a42 + k3 * c.a43) * h),
+    );
+    let k5 = sys.rhs(
+        t + c.c5 * h,
+        &(y + (k1 * c.a51 + k2 * c.a52 + k3 * c.a53 + k4 * c.a54) * h),
+    );
+    let t1 = t + h;
+    let y6 = y + (k1 * c.a61 + k2 * c.a62 + k3 * c.a63 + k4 * c.a64 + k5 * c.a65) * h;
+    let k6 = sys.rhs(t1, &y6);
+    let y_new = y + (k1 * c.a71 + k3 * c.a73 + k4 * c.a74 + k5 * c.a75 + k6 * c.a76) * h;
+    let k7 = sys.rhs(t1, &y_new);
+    let err = (k1 * c.e1 + k3 * c.e3 + k4 * c.e4 + k5 * c.e5 + k6 * c.e6 + k7 * c.e7) * h;
+    Dopri5Out {
+        y_new,
+        k7,
+        err,
+        y6,
+        k6,
+    }
+}
+
+/// One RODAS4 step of (signed) size `h` from (t, y) with `f0 = f(t, y)`,
+/// `ft = df/dt(t, y)` and `lu` = LU of `I/(gamma h) - J(t, y)`; 5 evaluations
+/// of `rhs`. Returns (ynew, error estimate).
+#[inline]
+fn rodas4_step<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+    f0: &SVector<f64, N>,
+    ft: &SVector<f64, N>,
+    lu: &Lu<N>,
+) -> (SVector<f64, N>, SVector<f64, N>) {
+    let c = &RODAS4;
+    let ih = 1.0 / h;
+    let k1 = lu.solve(f0 + ft * (h * c.d1));
+    let f = sys.rhs(t + c.c2 * h, &(y + k1 * c.a21));
+    let k2 = lu.solve(f + k1 * (c.c21 * ih) + ft * (h * c.d2));
+    let f = sys.rhs(t + c.c3 * h, &(y + k1 * c.a31 + k2 * c.a32));
+    let k3 = lu.solve(f + (k1 * c.c31 + k2 * c.c32) * ih + ft * (h * c.d3));
+    let f = sys.rhs(t + c.c4 * h, &(y + k1 * c.a41 + k2 * c.a42 + k3 * c.a43));
+    let k4 = lu.solve(f + (k1 * c.c41 + k2 * c.c42 + k3 * c.c43) * ih + ft * (h * c.d4));
+    let t1 = t + h;
+    let u5 = y + k1 * c.a51 + k2 * c.a52 + k3 * c.a53 + k4 * c.a54;
+    let f = sys.rhs(t1, &u5);
+    let k5 = lu.solve(f + (k1 * c.c51 + k2 * c.c52 + k3 * c.c53 + k4 * c.c54) * ih);
+    let u6 = u5 + k5; // embedded (3rd order) solution
+    let f = sys.rhs(t1, &u6);
+    let k6 = lu.solve(
+        f + (k1 * c.c61 + k2 * c.c62 + k3 * c.c63 + k4 * c.c64 + k5 * c.c65) * ih,
+    );
+    (u6 + k6, k6)
+}
+
+/// Iteration matrix `I/(gamma h) - J` of RODAS4.
+#[inline]
+fn rodas4_matrix<const N: usize>(j: &SMatrix<f64, N, N>, h: f64) -> SMatrix<f64, N, N> {
+    let mut m = -j;
+    let d = 1.0 / (RODAS4.gamma * h);
+    for i in 0..N {
+        m[(i, i)] += d;
+    }
+    m
+}
+
+/// One step of `method` with the FIXED (signed) step size `h` from (t, y),
+/// without error control: the building block of the adaptive integrator,
+/// exposed for convergence tests. Returns the new state at t + h.
+pub fn fixed_step<const N: usize, S: OdeSystem<N>>(
+    method: Method,
+    sys: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+) -> Result<SVector<f64, N>, SolverError> {
+    let f0 = sys.rhs(t, y);
+    let y_new = match method {
+        Method::DormandPrince54 => dopri5_step(sys, t, y, h, &f0).y_new,
+        Method::Rodas4 => {
+            let (j, ft) = sys.jacobian(t, y);
+            let lu = Lu::factor(rodas4_matrix(&j, h)).ok_or(SolverError::SingularMatrix { t })?;
+            rodas4_step(sys, t, y, h, &f0, &ft, &lu).0
+        }
+    };
+    if all_finite(&y_new) {
+        Ok(y_new)
+    } else {
+        Err(SolverError::NonFinite { t })
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Step-size control
+// ---------------------------------------------------------------------------
+
+/// Step-size ratio after an ACCEPTED step: the PI controller of Gustafsson /
+/// Lund stabilization as in `dopri5.f` ([HNW I] II.4 eq. (4.13) and IV.2,
+/// [HW II] IV.8):
+///
+/// ```text
+/// h_new = h * min(facmax, max(facmin, SAFE * err^(-alpha) * err_prev^BETA)),
+/// alpha = 1/(q+1) - 0.75 BETA,  BETA = 0.04,  q = lower order (4 resp. 3),
+/// ```
+///
+/// with `facmax = 1` right after a rejection. `ln_err_prev` is ln(err_prev)
+/// (0 = no history). Returns (ratio, new ln_err_prev).
+#[inline]
+fn accepted_ratio(ctrl: &Controller, err: f64, ln_err_prev: f64, after_reject: bool) -> (f64, f64) {
+    let ln_err = err.max(1e-12).ln();
+    let fac = SAFE * (BETA * ln_err_prev - ctrl.alpha * ln_err).exp();
+    let facmax = if after_reject { 1.0 } else { ctrl.facmax };
+    (
+        fac.clamp(FACMIN, facmax),
+        ln_err.max(ERR_PREV_FLOOR.ln()),
+    )
+}
+
+/// Step-size ratio after a REJECTED step: the same formula without the PI term
+/// (as `dopri5.f`), never above 1.
+#[inline]
+fn rejected_ratio(ctrl: &Controller, err: f64) -> f64 {
+    (SAFE * (-ctrl.alpha * err.ln()).exp()).clamp(FACMIN, 1.0)
+}
+
+#[inline]
+fn same_time(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs())
+}
+
+// ---------------------------------------------------------------------------
+// The integrator
+// ---------------------------------------------------------------------------
+
+/// Plain data (Copy): the whole integrator state can be saved and restored by copying it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Integrator<const N: usize> {
+    tol: Tolerances<N>,
+    max_steps: u64,
+    forced: Option<Method>,
+    method: Method,
+    /// Step-size proposal (magnitude); 0 = fresh start.
+    h: f64,
+    /// ln of the last accepted error (PI controller memory); 0 = none.
+    ln_err_prev: f64,
+    fsal_valid: bool,
+    fsal_t: f64,
+    fsal_y: SVector<f64, N>,
+    fsal_f: SVector<f64, N>,
+    /// DOPRI5 stiffness detection counters (`IASTI`, `NONSTI` of `dopri5.f`).
+    stiff_hits: u32,
+    nonstiff_hits: u32,
+    /// Consecutive RODAS4 steps that looked non-stiff.
+    rodas_nonstiff_hits: u32,
+    nonstiff_switches: u64,
+    stats: Stats,
+}
+
+impl<const N: usize> Integrator<N> {
+    /// A fresh integrator. See [`Tolerances`] for the error norm.
+    pub fn new(tol: Tolerances<N>) -> Self {
+        Self {
+            tol,
+            max_steps: DEFAULT_MAX_STEPS,
+            forced: None,
+            method: Method::DormandPrince54,
+            h: 0.0,
+            ln_err_prev: 0.0,
+            fsal_valid: false,
+            fsal_t: 0.0,
+            fsal_y: SVector::zeros(),
+            fsal_f: SVector::zeros(),
+            stiff_hits: 0,
+            nonstiff_hits: 0,
+            rodas_nonstiff_hits: 0,
+            nonstiff_switches: 0,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Sets new tolerances (see [`Tolerances`] for the error norm); clears the
+    /// controller memory, keeps the step-size proposal.
+    pub fn set_tolerances(&mut self, tol: Tolerances<N>) {
+        self.tol = tol;
+        self.ln_err_prev = 0.0;
+    }
+
+    pub fn tolerances(&self) -> Tolerances<N> {
+        self.tol
+    }
+
+    /// Forget the cached f(t, y) (FSAL stage) and step-size history, e.g. after the system's inputs changed discontinuously.
+    ///
+    /// "Step-size history" is the memory of the PI controller; the current
+    /// step-size proposal is kept as the first guess of the next step (the
+    /// error control shrinks it if the new inputs require it), so that a caller
+    /// that invalidates on every communication step does not pay a new
+    /// starting-step estimate each time. Use [`Integrator::reset`] for a fully
+    /// fresh start.
+    pub fn invalidate_cache(&mut self) {
+        self.fsal_valid = false;
+        self.ln_err_prev = 0.0;
+    }
+
+    /// Forget everything except tolerances (fresh start). The configuration set
+    /// by `set_max_steps` and `force_method` is kept too; the statistics are cleared.
+    pub fn reset(&mut self) {
+        let mut fresh = Self::new(self.tol);
+        fresh.max_steps = self.max_steps;
+        fresh.forced = self.forced;
+        if let Some(m) = self.forced {
+            fresh.method = m;
+        }
+        *self = fresh;
+    }
+
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// The method currently in use.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The current step-size proposal (0 before the first step).
+    pub fn step_size(&self) -> f64 {
+        self.h
+    }
+
+    /// Limit of step attempts (accepted + rejected) per `advance` call; default 1_000_000.
+    pub fn set_max_steps(&mut self, max_steps_per_call: u64) {
+        self.max_steps = max_steps_per_call;
+    }
+
+    /// `Some(m)`: always use method `m` (no stiffness switching); `None`: automatic (default).
+    pub fn force_method(&mut self, method: Option<Method>) {
+        self.forced = method;
+        if let Some(m) = method {
+            if m != self.method {
+                self.method = m;
+                self.ln_err_prev = 0.0;
+            }
+        }
+    }
+
+    /// Number of switches from RODAS4 back to DOPRI5.
+    pub fn nonstiff_switches(&self) -> u64 {
+        self.nonstiff_switches
+    }
+
+    /// Integrate y from t to t_end, landing exactly on t_end. On error y is left
+    /// UNCHANGED (as it was at entry), and so is the integrator state apart
+    /// from the statistics.
+    ///
+    /// The step-size proposal is carried over to the next call; the shortened
+    /// final step that lands on t_end does not shrink the carried-over
+    /// proposal. The DOPRI5 FSAL stage f(t_end, y) is cached and reused by the
+    /// next call if it starts at the same (t, y) and `invalidate_cache()` was
+    /// not called. The error norm is described at [`Tolerances`].
+    /// `t_end < t` integrates backwards.
+    pub fn advance<S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &mut SVector<f64, N>,
+        t_end: f64,
+    ) -> Result<(), SolverError> {
+        let mut work = *self;
+        match work.run(sys, t, y, t_end) {
+            Ok(y_new) => {
+                *self = work;
+                *y = y_new;
+                Ok(())
+            }
+            Err(e) => {
+                self.stats = work.stats;
+                Err(e)
+            }
+        }
+    }
+
+    fn switch_to_stiff(&mut self) {
+        self.method = Method::Rodas4;
+        self.stats.stiff_switches += 1;
+        self.stiff_hits = 0;
+        self.nonstiff_hits = 0;
+        self.rodas_nonstiff_hits = 0;
+        self.ln_err_prev = 0.0;
+    }
+
+    fn switch_to_nonstiff(&mut self) {
+        self.method = Method::DormandPrince54;
+        self.nonstiff_switches += 1;
+        self.stiff_hits = 0;
+        self.nonstiff_hits = 0;
+        self.rodas_nonstiff_hits = 0;
+        self.ln_err_prev = 0.0;
+    }
+
+    /// Starting step size, [HNW I] II.4 "Starting Step Size" (subroutine HINIT
+    /// of `dopri5.f`, order 5); one evaluation of `rhs`. Returns a magnitude.
+    fn initial_step<S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+        hmax: f64,
+        dir: f64,
+    ) -> f64 {
+        let mut sk = SVector::<f64, N>::zeros();
+        let mut dnf = 0.0;
+        let mut dny = 0.0;
+        for i in 0..N {
+            sk[i] = self.tol.atol[i] + self.tol.rtol * y[i].abs();
+            dnf += (f0[i] / sk[i]).powi(2);
+            dny += (y[i] / sk[i]).powi(2);
+        }
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
+        h = h.min(hmax);
+        let f1 = sys.rhs(t + dir * h, &(y + f0 * (dir * h)));
+        self.stats.rhs_evals += 1;
+        let mut der2 = 0.0;
+        for i in 0..N {
+            der2 += ((f1[i] - f0[i]) / sk[i]).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        if !der2.is_finite() {
+            return 0.1 * h;
+        }
+        let der12 = der2.max(dnf.sqrt());
+        let h1 = if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(0.2)
+        };
+        (100.0 * h).min(h1).min(hmax)
+    }
+
+    /// The integration loop on a working copy; returns y(t_end).
+    fn run<S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        t0: f64,
+        y0: &SVector<f64, N>,
+        t_end: f64,
+    ) -> Result<SVector<f64, N>, SolverError> {
+        if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
+            return Err(SolverError::NonFinite { t: t0 });
+        }
+        if t_end == t0 {
+            return Ok(*y0);
+        }
+        let dir = if t_end > t0 { 1.0 } else { -1.0 };
+        let span = (t_end - t0).abs();
+        let hmin = HMIN_REL * t0.abs().max(t_end.abs());
+        let t_res = TIME_RESOLUTION * t_end.abs();
+        let hmax = span.max(self.h);
+
+        let mut t = t0;
+        let mut y = *y0;
+        let mut f0 = if self.fsal_valid && self.fsal_y == y && same_time(self.fsal_t, t) {
+            self.fsal_f
+        } else {
+            let f = sys.rhs(t, &y);
+            self.stats.rhs_evals += 1;
+            if !all_finite(&f) {
+                return Err(SolverError::NonFinite { t });
+            }
+            f
+        };
+        // Jacobian and df/dt at the current (t, y), if already evaluated.
+        let mut jac: Option<(SMatrix<f64, N, N>, SVector<f64, N>)> = None;
+
+        if let Some(m) = self.forced {
+            self.method = m;
+        }
+        if !(self.h > 0.0 && self.h.is_finite()) {
+            // Fresh start.
+            let h0 = self.initial_step(sys, t, &y, &f0, span, dir);
+            self.h = h0;
+            self.ln_err_prev = 0.0;
+            if self.forced.is_none() {
+                self.method = Method::DormandPrince54;
+                let (j, ft) = sys.jacobian(t, &y);
+                self.stats.jacobian_evals += 1;
+                if all_finite(&j) && all_finite(&ft) {
+                    let rho = spectral_radius_bound(&j, &self.tol, &y);
+                    if h0 * rho > STIFF_HLAMBDA {
+                        self.switch_to_stiff();
+                    }
+                    jac = Some((j, ft));
+                }
+            }
+        }
+
+        let mut steps: u64 = 0;
+        let mut after_reject = false;
+        let mut n_singular: u32 = 0;
+        loop {
+            let remaining = (t_end - t).abs();
+            let h_prop = self.h;
+            let tail = remaining - h_prop;
+            let last = tail <= LAND_STRETCH * h_prop || tail <= t_res;
+            let h = if last { remaining } else { h_prop };
+            if steps >= self.max_steps {
+                return Err(SolverError::TooManySteps {
+                    t_start: t0,
+                    t_end,
+                    max_steps: self.max_steps,
+                });
+            }
+            steps += 1;
+            let hs = dir * h;
+            let t_new = if last { t_end } else { t + hs };
+
+            // Outcome of the attempt.
+            let accepted;
+            let finite;
+            let err;
+            let ctrl;
+            // RODAS4 only: bound of rho(J) for the switch-back test.
+            let mut rho = f64::INFINITY;
+            match self.method {
+                Method::DormandPrince54 => {
+                    ctrl = &DOPRI5_CTRL;
+                    let st = dopri5_step(sys, t, &y, hs, &f0);
+                    self.stats.rhs_evals += 6;
+                    // Fused loop: error norm and the stiffness quotient
+                    // ||k7 - k6|| / ||y_new - y6||, both in the weighted norm.
+                    let mut sum = 0.0;
+                    let mut num = 0.0;
+                    let mut den = 0.0;
+                    for i in 0..N {
+                        let sk =
+                            self.tol.atol[i] + self.tol.rtol * y[i].abs().max(st.y_new[i].abs());
+                        let w = 1.0 / sk;
+                        let r = st.err[i] * w;
+                        sum += r * r;
+                        let dk = (st.k7[i] - st.k6[i]) * w;
+                        num += dk * dk;
+                        let dy = (st.y_new[i] - st.y6[i]) * w;
+                        den += dy * dy;
+                    }
+                    err = (sum / N as f64).sqrt();
+                    finite = err.is_finite() && all_finite(&st.y_new) && all_finite(&st.k7);
+                    accepted = finite && err <= 1.0;
+                    if accepted {
+                        if self.forced.is_none() {
+                            // Stiffness detection of dopri5.f: h*lambda > 3.25.
+                            if den > 0.0 && h * h * num > STIFF_HLAMBDA * STIFF_HLAMBDA * den {
+                                self.nonstiff_hits = 0;
+                                self.stiff_hits += 1;
+                            } else {
+                                self.nonstiff_hits += 1;
+                                if self.nonstiff_hits >= STIFF_CLEAR {
+                                    self.stiff_hits = 0;
+                                }
+                            }
+                        }
+                        y = st.y_new;
+                        f0 = st.k7;
+                    }
+                }
+                Method::Rodas4 => {
+                    ctrl = &RODAS4_CTRL;
+                    let (j, ft) = match jac {
+                        Some(v) => v,
+                        None => {
+                            let v = sys.jacobian(t, &y);
+                            self.stats.jacobian_evals += 1;
+                            if !all_finite(&v.0) || !all_finite(&v.1) {
+                                return Err(SolverError::NonFinite { t });
+                            }
+                            jac = Some(v);
+                            v
+                        }
+                    };
+                    self.stats.lu_decompositions += 1;
+                    let Some(lu) = Lu::factor(rodas4_matrix(&j, hs)) else {
+                        self.stats.rejected_steps += 1;
+                        n_singular += 1;
+                        if n_singular >= MAX_SINGULAR {
+                            return Err(SolverError::SingularMatrix { t });
+                        }
+                        self.h = 0.5 * h;
+                        after_reject = true;
+                        if self.h < hmin {
+                            return Err(SolverError::StepSizeUnderflow { t, h: self.h });
+                        }
+                        continue;
+                    };
+                    n_singular = 0;
+                    let (y_new, e) = rodas4_step(sys, t, &y, hs, &f0, &ft, &lu);
+                    self.stats.rhs_evals += 5;
+                    err = error_norm(&self.tol, &e, &y, &y_new);
+                    let mut ok = err.is_finite() && all_finite(&y_new);
+                    if ok && err <= 1.0 {
+                        // f(t_new, y_new): first stage of the next step (and
+                        // FSAL-like cache across calls).
+                        let f_new = sys.rhs(t_new, &y_new);
+                        self.stats.rhs_evals += 1;
+                        ok = all_finite(&f_new);
+                        if ok {
+                            if self.forced.is_none() {
+                                rho = spectral_radius_bound(&j, &self.tol, &y);
+                            }
+                            y = y_new;
+                            f0 = f_new;
+                            jac = None;
+                        }
+                    }
+                    finite = ok;
+                    accepted = ok && err <= 1.0;
+                }
+            }
+
+            if accepted {
+                self.stats.accepted_steps += 1;
+                let (fac, ln_err) = accepted_ratio(ctrl, err, self.ln_err_prev, after_reject);
+                self.ln_err_prev = ln_err;
+                let mut h_next = h * fac;
+                if last {
+                    // The shortened landing step must not shrink the proposal.
+                    h_next = h_next.max(h_prop);
+                }
+                self.h = h_next.min(hmax);
+                after_reject = false;
+                t = t_new;
+                if self.forced.is_none() {
+                    match self.method {
+                        Method::DormandPrince54 => {
+                            if self.stiff_hits >= STIFF_STEPS {
+                                self.switch_to_stiff();
+                            }
+                        }
+                        Method::Rodas4 => {
+                            // Step DOPRI5 would take next: the proposal, or the
+                            // landing step if this one was shortened.
+                            let h_eff = if last { self.h.min(h) } else { self.h };
+                            if h_eff * rho < NONSTIFF_HRHO {
+                                self.rodas_nonstiff_hits += 1;
+                                if self.rodas_nonstiff_hits >= NONSTIFF_STEPS {
+                                    self.switch_to_nonstiff();
+                                    // Start DOPRI5 inside its stability region
+                                    // (still >= h_eff, so >= a landing step).
+                                    self.h = self.h.min(NONSTIFF_HRHO / rho);
+                                }
+                            } else {
+                                self.rodas_nonstiff_hits = 0;
+                            }
+                        }
+                    }
+                }
+                if last {
+                    break;
+                }
+            } else {
+                self.stats.rejected_steps += 1;
+                let fac = if finite {
+                    rejected_ratio(ctrl, err)
+                } else {
+                    FACMIN
+                };
+                self.h = h * fac;
+                after_reject = true;
+                if self.h < hmin {
+                    return Err(if finite {
+                        SolverError::StepSizeUnderflow { t, h: self.h }
+                    } else {
+                        SolverError::NonFinite { t }
+                    });
+                }
+            }
+        }
+
+        self.fsal_valid = true;
+        self.fsal_t = t_end;
+        self.fsal_y = y;
+        self.fsal_f = f0;
+        Ok(y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, SMatrix, Vector3, Vector4};
+
+    type V4 = Vector4<f64>;
+    type M4 = Matrix4<f64>;
+
+    fn tol4(rtol: f64, atol: f64) -> Tolerances<4> {
+        Tolerances {
+            rtol,
+            atol: V4::repeat(atol),
+        }
+    }
+
+    fn rel_err<const N: usize>(y: &SVector<f64, N>, exact: &SVector<f64, N>) -> f64 {
+        (y - exact).amax() / exact.amax()
+    }
+
+    // ------------------------------------------------------------------
+    // Test problems
+    // ------------------------------------------------------------------
+
+    /// Smooth non-stiff nonlinear non-autonomous problem with known solution:
+    /// y0' = -y0^2, y1' = y1 cos t, y2' = -y0 y3, y3' = y0 y2,
+    /// y(0) = (1, 1, 1, 0): y = (1/(1+t), exp(sin t), cos ln(1+t), sin ln(1+t)).
+    struct Smooth;
+
+    impl Smooth {
+        fn exact(t: f64) -> V4 {
+            let th = (1.0 + t).ln();
+            V4::new(1.0 / (1.0 + t), t.sin().exp(), th.cos(), th.sin())
+        }
+    }
+
+    impl OdeSystem<4> for Smooth {
+        fn rhs(&self, t: f64, y: &V4) -> V4 {
+            V4::new(-y[0] * y[0], y[1] * t.cos(), -y[0] * y[3], y[0] * y[2])
+        }
+        fn jacobian(&self, t: f64, y: &V4) -> (M4, V4) {
+            #[rustfmt::skip]
+            let j = M4::new(
+                -2.0 * y[0], 0.0, 0.0, 0.0,
+                0.0, t.cos(), 0.0, 0.0,
+                -y[3], 0.0, 0.0, -y[0],
+                y[2], 0.0, y[0], 0.0,
+            );
+            (j, V4::new(0.0, -y[1] * t.sin(), 0.0, 0.0))
+        }
+    }
+
+    /// y' = A y + b0 + b1 sin(omega t), A = S B S^-1 with B block diagonal
+    /// (two real eigenvalues and a complex pair alpha +- i beta); the solution
+    /// y = y_p(t) + S exp(B t) S^-1 (y(0) - y_p(0)) is evaluated exactly.
+    struct Linear {
+        a: M4,
+        s: M4,
+        s_inv: M4,
+        l1: f64,
+        l2: f64,
+        alpha: f64,
+        beta: f64,
+        b0: V4,
+        b1: V4,
+        omega: f64,
+        /// Particular solution y_p = c + p sin(omega t) + q cos(omega t).
+        c: V4,
+        p: V4,
+        q: V4,
+    }
+
+    impl Linear {
+        fn new(l1: f64, l2: f64, alpha: f64, beta: f64) -> Self {
+            #[rustfmt::skip]
+            let s = M4::new(
+                1.0, 0.5, 0.2, -0.3,
+                0.1, 1.0, -0.4, 0.2,
+                -0.2, 0.3, 1.0, 0.5,
+                0.4, -0.1, 0.25, 1.0,
+            );
+            let s_inv = s.try_inverse().unwrap();
+            #[rustfmt::skip]
+            let bm = M4::new(
+                l1, 0.0, 0.0, 0.0,
+                0.0, l2, 0.0, 0.0,
+                0.0, 0.0, alpha, beta,
+                0.0, 0.0, -beta, alpha,
+            );
+            let a = s * bm * s_inv;
+            let b0 = V4::new(100.0, -200.0, 50.0, 300.0);
+            let b1 = V4::new(40.0, 10.0, -30.0, 20.0);
+            let omega = 2.0 * std::f64::consts::PI * 30.0;
+            // A c + b0 = 0
+            let c = -a.lu().solve(&b0).unwrap();
+            // [A, omega I; -omega I, A] [p; q] = [-b1; 0]
+            let mut k = SMatrix::<f64, 8, 8>::zeros();
+            k.fixed_view_mut::<4, 4>(0, 0).copy_from(&a);
+            k.fixed_view_mut::<4, 4>(4, 4).copy_from(&a);
+            for i in 0..4 {
+                k[(i, 4 + i)] = omega;
+                k[(4 + i, i)] = -omega;
+            }
+            let mut r = SVector::<f64, 8>::zeros();
+            r.fixed_rows_mut::<4>(0).copy_from(&(-b1));
+            let pq = k.lu().solve(&r).unwrap();
+            let p = pq.fixed_rows::<4>(0).into_owned();
+            let q = pq.fixed_rows::<4>(4).into_owned();
+            Self {
+                a,
+                s,
+                s_inv,
+                l1,
+                l2,
+                alpha,
+                beta,
+                b0,
+                b1,
+                omega,
+                c,
+                p,
+                q,
+            }
+        }
+
+        fn particular(&self, t: f64) -> V4 {
+            self.c + self.p * (self.omega * t).sin() + self.q * (self.omega * t).cos()
+        }
+
+        fn exact(&self, t: f64, y0: &V4) -> V4 {
+            let (sn, cs) = (self.beta * t).sin_cos();
+            let ea = (self.alpha * t).exp();
+            #[rustfmt::skip]
+            let eb = M4::new(
+                (self.l1 * t).exp(), 0.0, 0.0, 0.0,
+                0.0, (self.l2 * t).exp(), 0.0, 0.0,
+                0.0, 0.0, ea * cs, ea * sn,
+                0.0, 0.0, -ea * sn, ea * cs,
+            );
+            self.particular(t) + self.s * (eb * (self.s_inv * (y0 - self.particular(0.0))))
+        }
+    }
+
+    impl OdeSystem<4> for Linear {
+        fn rhs(&self, t: f64, y: &V4) -> V4 {
+            self.a * y + self.b0 + self.b1 * (self.omega * t).sin()
+        }
+        fn jacobian(&self, t: f64, _y: &V4) -> (M4, V4) {
+            (self.a, self.b1 * (self.omega * (self.omega * t).cos()))
+        }
+    }
+
+    /// Robertson's chemical kinetics problem ([HW II] IV.1, eq. (1.4)).
+    struct Robertson;
+
+    impl OdeSystem<3> for Robertson {
+        fn rhs(&self, _t: f64, y: &Vector3<f64>) -> Vector3<f64> {
+            let r1 = 0.04 * y[0];
+            let r2 = 1e4 * y[1] * y[2];
+            let r3 = 3e7 * y[1] * y[1];
+            Vector3::new(-r1 + r2, r1 - r2 - r3, r3)
+        }
+        fn jacobian(&self, _t: f64, y: &Vector3<f64>) -> (SMatrix<f64, 3, 3>, Vector3<f64>) {
+            #[rustfmt::skip]
+            let j = SMatrix::<f64, 3, 3>::new(
+                -0.04, 1e4 * y[2], 1e4 * y[1],
+                0.04, -1e4 * y[2] - 6e7 * y[1], -1e4 * y[1],
+                0.0, 6e7 * y[1], 0.0,
+            );
+            (j, Vector3::zeros())
+        }
+    }
+
+    /// Reference values, [HW II] IV.1 / Hairer's test set; cross-checked below.
+    const ROBERTSON_40: [f64; 3] = [0.7158270687193941, 9.185534764557338e-6, 0.2841637457458413];
+    const ROBERTSON_1E5: [f64; 3] = [0.01786592114210887, 7.274751468440222e-8, 0.9821340061103758];
+
+    fn robertson_tol(rtol: f64) -> Tolerances<3> {
+        Tolerances {
+            rtol,
+            atol: Vector3::new(1e-4 * rtol, 1e-8 * rtol, 1e-4 * rtol),
+        }
+    }
+
+    // ------------------------------------------------------------------
+    // 0. Building blocks
+    // ------------------------------------------------------------------
+
+    #[test]
+    fn lu_matches_nalgebra_and_detects_singularity() {
+        #[rustfmt::skip]
+        let a = M4::new(
+            1e-3, 2.0, -1.0, 0.5,
+            4.0, -1.0, 3.0, 2.0,
+            -2.0, 0.5, 1e-2, 7.0,
+            3.0, 3.0, -6.0, 1.0,
+        );
+        let b = V4::new(1.0, -2.0, 3.0, 0.25);
+        let x = Lu::factor(a).unwrap().solve(b);
+        let x_ref = a.lu().solve(&b).unwrap();
+        assert!((x - x_ref).amax() < 1e-13 * x_ref.amax(), "{x} vs {x_ref}");
+        assert!((a * x - b).amax() < 1e-13);
+        let mut sing = a;
+        sing.set_row(3, &(a.row(0) * 2.0 - a.row(1)));
+        let lu = Lu::factor(sing);
+        assert!(lu.is_none() || lu.unwrap().lu.diagonal().amin() < 1e-14);
+        assert!(Lu::factor(M4::zeros()).is_none());
+    }
+
+    #[test]
+    fn spectral_radius_bound_is_an_upper_bound_and_scale_invariant() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let tol = tol4(1e-6, 1e-9);
+        let y = V4::new(1.0, 2.0, 3.0, 4.0);
+        let rho = spectral_radius_bound(&prob.a, &tol, &y);
+        let true_rho = 455.0f64;
+        assert!(rho >= true_rho * (1.0 - 1e-12), "{rho}");
+        assert!(rho < 4.0 * true_rho, "{rho}");
+        // Badly scaled units: y2 in Pa-like units (1e7 larger), tolerances scaled alike.
+        let d = M4::from_diagonal(&V4::new(1.0, 1e7, 1.0, 1e-3));
+        let d_inv = d.try_inverse().unwrap();
+        let a2 = d * prob.a * d_inv;
+        let tol2 = Tolerances {
+            rtol: 1e-6,
+            atol: d * tol.atol,
+        };
+        let rho2 = spectral_radius_bound(&a2, &tol2, &(d * y));
+        assert!((rho2 - rho).abs() < 1e-6 * rho, "{rho2} vs {rho}");
+        assert!(a2.abs().row_sum().amax() > 1e6 * rho2);
+    }
+
+    #[test]
+    fn error_norm_is_hairers_rms_norm() {
+        let tol = tol4(1e-3, 1e-6);
+        let y = V4::new(1.0, -2.0, 0.0, 0.5);
+        let yn = V4::new(1.5, -1.0, 0.0, 0.25);
+        let e = V4::new(1e-3, 1e-3, 1e-6, 0.0);
+        let sk = [1e-6 + 1.5e-3, 1e-6 + 2e-3, 1e-6, 1e-6 + 0.5e-3];
+        let sum: f64 = (0..4).map(|i| (e[i] / sk[i]).powi(2)).sum();
+        let expect = (sum / 4.0).sqrt();
+        assert!((error_norm(&tol, &e, &y, &yn) - expect).abs() < 1e-14 * expect);
+    }
+
+    // ------------------------------------------------------------------
+    // 1. Order of convergence with fixed steps
+    // ------------------------------------------------------------------
+
+    fn fixed_step_error(method: Method, h: f64, t_end: f64) -> f64 {
+        let n = (t_end / h).round() as usize;
+        let mut y = Smooth::exact(0.0);
+        for k in 0..n {
+            y = fixed_step(method, &Smooth, k as f64 * h, &y, h).unwrap();
+        }
+        (y - Smooth::exact(n as f64 * h)).amax()
+    }
+
+    fn observed_orders(method: Method, h: f64) -> (f64, f64, [f64; 3]) {
+        let e = [
+            fixed_step_error(method, h, 2.0),
+            fixed_step_error(method, h / 2.0, 2.0),
+            fixed_step_error(method, h / 4.0, 2.0),
+        ];
+        ((e[0] / e[1]).log2(), (e[1] / e[2]).log2(), e)
+    }
+
+    #[test]
+    fn dopri5_has_order_5() {
+        let (p1, p2, e) = observed_orders(Method::DormandPrince54, 0.2);
+        println!("DOPRI5 errors {e:?}, observed orders {p1:.3} {p2:.3}");
+        assert!((p1 - 5.0).abs() <= 0.3, "{p1}");
+        assert!((p2 - 5.0).abs() <= 0.3, "{p2}");
+    }
+
+    #[test]
+    fn rodas4_has_order_4() {
+        let (p1, p2, e) = observed_orders(Method::Rodas4, 0.1);
+        println!("RODAS4 errors {e:?}, observed orders {p1:.3} {p2:.3}");
+        assert!((p1 - 4.0).abs() <= 0.3, "{p1}");
+        assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
+    }
+
+    // ------------------------------------------------------------------
+    // 2. Non-stiff linear problem, production-like communication steps
+    // ------------------------------------------------------------------
+
+    #[test]
+    fn linear_nonstiff_matches_matrix_exponential() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let y0 = V4::new(1.0, -1.0, 0.5, 2.0);
+        let mut y = y0;
+        let mut integ = Integrator::new(tol4(1e-8, 1e-10));
+        let mut worst = 0.0f64;
+        let dt = 1e-4;
+        let calls = 2000;
+        for k in 0..calls {
+            let (t, t_end) = (k as f64 * dt, (k + 1) as f64 * dt);
+            integ.advance(&prob, t, &mut y, t_end).unwrap();
+            worst = worst.max(rel_err(&y, &prob.exact(t_end, &y0)));
+        }
+        let st = integ.stats();
+        let per_call = st.rhs_evals as f64 / calls as f64;
+        println!(
+            "linear non-stiff: max rel err {worst:e}, {st:?}, rhs/call {per_call:.3}, h {:e}",
+            integ.step_size()
+        );
+        assert!(worst < 1e-6, "{worst}");
+        assert_eq!(integ.method(), Method::DormandPrince54);
+        assert_eq!(st.stiff_switches, 0);
+        assert!(per_call < 6.5, "{per_call}");
+    }
+
+    // ------------------------------------------------------------------
+    // 3. Stiff linear problem
+    // ------------------------------------------------------------------
+
+    #[test]
+    fn linear_stiff_switches_to_rodas4_and_is_accurate() {
+        let prob = Linear::new(-5e5, -1e7, -221.0, 314.0);
+        let y0 = V4::new(1.0, -1.0, 0.5, 2.0);
+        let mut y = y0;
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut worst = 0.0f64;
+        let dt = 1e-4;
+        let calls = 10_000;
+        for k in 0..calls {
+            let (t, t_end) = (k as f64 * dt, (k + 1) as f64 * dt);
+            integ.advance(&prob, t, &mut y, t_end).unwrap();
+            worst = worst.max(rel_err(&y, &prob.exact(t_end, &y0)));
+        }
+        let st = integ.stats();
+        println!("linear stiff: max rel err {worst:e}, {st:?}, method {:?}", integ.method());
+        assert!(worst < 1e-4, "{worst}");
+        assert!(integ.method() == Method::Rodas4 || st.stiff_switches >= 1);
+        assert_eq!(integ.method(), Method::Rodas4);
+        assert!(st.accepted_steps < 50_000, "{}", st.accepted_steps);
+        assert!(st.stiff_switches <= 2 && integ.nonstiff_switches() <= 1);
+    }
+
+    // ------------------------------------------------------------------
+    // 4. Robertson
+    // ------------------------------------------------------------------
+
+    fn robertson_run(tol: Tolerances<3>, forced: Option<Method>, t_end: f64) -> (Vector3<f64>, Integrator<3>) {
+        let mut integ = Integrator::new(tol);
+        integ.force_method(forced);
+        let mut y = Vector3::new(1.0, 0.0, 0.0);
+        integ.advance(&Robertson, 0.0, &mut y, t_end).unwrap();
+        (y, integ)
+    }
+
+    fn robertson_rel(y: &Vector3<f64>, r: &[f64; 3]) -> [f64; 3] {
+        [
+            (y[0] - r[0]).abs() / r[0],
+            (y[1] - r[1]).abs() / r[1],
+            (y[2] - r[2]).abs() / r[2],
+        ]
+    }
+
+    #[test]
+    fn robertson_reference_values_double_checked() {
+        // Tight tolerance with RODAS4, and with DOPRI5 (explicit, stability-limited).
+        let (yr, ir) = robertson_run(robertson_tol(1e-11), Some(Method::Rodas4), 40.0);
+        let (yd, id) = robertson_run(robertson_tol(1e-11), Some(Method::DormandPrince54), 40.0);
+        let er = robertson_rel(&yr, &ROBERTSON_40);
+        let ed = robertson_rel(&yd, &ROBERTSON_40);
+        println!("Robertson t=40 tight: rodas {yr:?} rel {er:?} ({:?})", ir.stats());
+        println!("Robertson t=40 tight: dopri {yd:?} rel {ed:?} ({:?})", id.stats());
+        for e in er.iter().chain(ed.iter()) {
+            assert!(*e < 1e-8, "{e}");
+        }
+        let (y5, i5) = robertson_run(robertson_tol(1e-11), Some(Method::Rodas4), 1e5);
+        let e5 = robertson_rel(&y5, &ROBERTSON_1E5);
+        println!("Robertson t=1e5 tight: rodas {y5:?} rel {e5:?} ({:?})", i5.stats());
+        for e in e5 {
+            assert!(e < 1e-7, "{e}");
+        }
+    }
+
+    #[test]
+    fn robertson_rodas4_rtol_1e6() {
+        for forced in [Some(Method::Rodas4), None] {
+            for (t_end, r) in [(40.0, &ROBERTSON_40), (1e5, &ROBERTSON_1E5)] {
+                let (y, integ) = robertson_run(robertson_tol(1e-6), forced, t_end);
+                let e = robertson_rel(&y, r);
+                println!(
+                    "Robertson rtol 1e-6 {forced:?} t={t_end}: rel err {e:?}, {:?}",
+                    integ.stats()
+                );
+                assert!(e[0] < 2e-5 && e[2] < 2e-5 && e[1] < 1e-4, "{e:?}");
+                assert!((y.sum() - 1.0).abs() < 1e-12);
+                assert_eq!(integ.method(), Method::Rodas4);
+                if forced.is_none() {
+                    assert!(integ.stats().stiff_switches >= 1);
+                }
+                assert!(integ.stats().accepted_steps < 2000);
+            }
+        }
+    }
+
+    // ------------------------------------------------------------------
+    // 5. Landing and carry-over
+    // ------------------------------------------------------------------
+
+    #[test]
+    fn landing_keeps_the_carried_step_size() {
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut y = Smooth::exact(0.0);
+        integ.advance(&Smooth, 0.0, &mut y, 0.5).unwrap();
+        let h1 = integ.step_size();
+        assert!(h1 > 0.0 && h1 < 0.5);
+        // A very short call: one clipped step, proposal unchanged.
+        let s0 = integ.stats();
+        let t1 = 0.5 + 0.01 * h1;
+        integ.advance(&Smooth, 0.5, &mut y, t1).unwrap();
+        let s1 = integ.stats();
+        assert_eq!(integ.step_size(), h1);
+        assert_eq!(s1.accepted_steps - s0.accepted_steps, 1);
+        assert_eq!(s1.rejected_steps, s0.rejected_steps);
+        // FSAL carried over: exactly 6 new rhs evaluations for that step.
+        assert_eq!(s1.rhs_evals - s0.rhs_evals, 6);
+        // A call shorter than the proposal takes exactly one step.
+        let t2 = t1 + 0.7 * h1;
+        integ.advance(&Smooth, t1, &mut y, t2).unwrap();
+        let s2 = integ.stats();
+        assert_eq!(s2.accepted_steps - s1.accepted_steps, 1);
+        assert_eq!(s2.rhs_evals - s1.rhs_evals, 6);
+        assert!(integ.step_size() >= h1);
+        assert!((y - Smooth::exact(t2)).amax() < 1e-6);
+    }
+
+    #[test]
+    fn one_call_equals_thousand_calls() {
+        let tol = tol4(1e-9, 1e-12);
+        let mut a = Integrator::new(tol);
+        let mut ya = Smooth::exact(0.0);
+        a.advance(&Smooth, 0.0, &mut ya, 1.0).unwrap();
+        let mut b = Integrator::new(tol);
+        let mut yb = Smooth::exact(0.0);
+        for k in 0..1000 {
+            b.advance(&Smooth, k as f64 * 1e-3, &mut yb, (k + 1) as f64 * 1e-3)
+                .unwrap();
+        }
+        let ex = Smooth::exact(1.0);
+        let (ea, eb, d) = ((ya - ex).amax(), (yb - ex).amax(), (ya - yb).amax());
+        println!("0->1: one call err {ea:e} ({:?}); 1000 calls err {eb:e} ({:?}); diff {d:e}", a.stats(), b.stats());
+        assert!(ea < 1e-8 && eb < 1e-8 && d < 1e-8);
+        // 1000 calls with FSAL: about 6 rhs evaluations per step, no more
+        // steps than calls + a few.
+        assert!(b.stats().accepted_steps <= 1010);
+        assert!(b.stats().rhs_evals <= 6 * b.stats().accepted_steps + 10);
+    }
+
+    #[test]
+    fn lands_exactly_and_merges_tiny_tails() {
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut y = Smooth::exact(0.0);
+        integ.advance(&Smooth, 0.0, &mut y, 0.1).unwrap();
+        let h = integ.step_size();
+        // Remaining = h (1 + 1e-6): merged into one step, not h + tiny step.
+        let s0 = integ.stats();
+        let t_end = 0.1 + h * (1.0 + 1e-6);
+        integ.advance(&Smooth, 0.1, &mut y, t_end).unwrap();
+        assert_eq!(integ.stats().accepted_steps - s0.accepted_steps, 1);
+        assert!((y - Smooth::exact(t_end)).amax() < 1e-6);
+        // Zero-length call is a no-op.
+        let before = (integ, y);
+        integ.advance(&Smooth, t_end, &mut y, t_end).unwrap();
+        assert_eq!((integ, y), before);
+    }
+
+    #[test]
+    fn backward_integration_returns_to_start() {
+        let mut integ = Integrator::new(tol4(1e-10, 1e-12));
+        let mut y = Smooth::exact(0.0);
+        integ.advance(&Smooth, 0.0, &mut y, 1.0).unwrap();
+        integ.advance(&Smooth, 1.0, &mut y, 0.25).unwrap();
+        assert!((y - Smooth::exact(0.25)).amax() < 1e-8);
+    }
+
+    #[test]
+    fn invalidate_cache_costs_one_extra_evaluation() {
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut y = Smooth::exact(0.0);
+        integ.advance(&Smooth, 0.0, &mut y, 0.1).unwrap();
+        let h = integ.step_size();
+        let s0 = integ.stats();
+        integ.invalidate_cache();
+        integ.advance(&Smooth, 0.1, &mut y, 0.1 + 0.5 * h).unwrap();
+        assert_eq!(integ.stats().rhs_evals - s0.rhs_evals, 7);
+        assert_eq!(integ.step_size(), h);
+        // A state changed by the caller is detected too.
+        let s1 = integ.stats();
+        y[0] += 1e-3;
+        integ.advance(&Smooth, 0.1 + 0.5 * h, &mut y, 0.1 + h).unwrap();
+        assert_eq!(integ.stats().rhs_evals - s1.rhs_evals, 7);
+        // reset: fresh start, tolerances kept.
+        integ.reset();
+        assert_eq!(integ.step_size(), 0.0);
+        assert_eq!(integ.stats(), Stats::default());
+        assert_eq!(integ.tolerances(), tol4(1e-6, 1e-9));
+    }
+
+    // ------------------------------------------------------------------
+    // 6. Failure
+    // ------------------------------------------------------------------
+
+    /// y' = -y, but NaN for t > 0.5.
+    struct NanAfterHalf;
+
+    impl OdeSystem<4> for NanAfterHalf {
+        fn rhs(&self, t: f64, y: &V4) -> V4 {
+            if t > 0.5 {
+                V4::repeat(f64::NAN)
+            } else {
+                -y
+            }
+        }
+        fn jacobian(&self, t: f64, _y: &V4) -> (M4, V4) {
+            if t > 0.5 {
+                (M4::repeat(f64::NAN), V4::repeat(f64::NAN))
+            } else {
+                (-M4::identity(), V4::zeros())
+            }
+        }
+    }
+
+    #[test]
+    fn nan_rhs_gives_error_and_leaves_y_unchanged() {
+        for forced in [None, Some(Method::DormandPrince54), Some(Method::Rodas4)] {
+            // One call over the singularity.
+            let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+            integ.force_method(forced);
+            let y0 = V4::new(1.0, 2.0, 3.0, 4.0);
+            let mut y = y0;
+            let r = integ.advance(&NanAfterHalf, 0.0, &mut y, 1.0);
+            println!("{forced:?}: {r:?} {:?}", integ.stats());
+            assert!(r.is_err());
+            assert_eq!(y, y0);
+            assert_eq!(integ.step_size(), 0.0);
+            // Many calls: those before 0.5 succeed, the one across fails.
+            let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+            integ.force_method(forced);
+            let mut y = y0;
+            let mut failed_at = None;
+            for k in 0..100 {
+                let (t, t_end) = (k as f64 * 0.01, (k + 1) as f64 * 0.01);
+                let before = y;
+                if let Err(e) = integ.advance(&NanAfterHalf, t, &mut y, t_end) {
+                    assert_eq!(y, before);
+                    assert!(matches!(
+                        e,
+                        SolverError::NonFinite { .. } | SolverError::StepSizeUnderflow { .. }
+                    ));
+                    failed_at = Some(t);
+                    break;
+                }
+                assert!(all_finite(&y));
+            }
+            let t_fail = failed_at.expect("must fail");
+            assert!((t_fail - 0.5).abs() < 0.011, "{t_fail}");
+        }
+        // Non-finite at the start and non-finite input.
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut y = V4::repeat(1.0);
+        assert_eq!(
+            integ.advance(&NanAfterHalf, 0.6, &mut y, 1.0),
+            Err(SolverError::NonFinite { t: 0.6 })
+        );
+        y[2] = f64::INFINITY;
+        assert!(integ.advance(&NanAfterHalf, 0.0, &mut y, 0.1).is_err());
+        assert_eq!(y[2], f64::INFINITY);
+    }
+
+    #[test]
+    fn too_many_steps_is_reported() {
+        let mut integ = Integrator::new(tol4(1e-10, 1e-12));
+        integ.set_max_steps(10);
+        let mut y = Smooth::exact(0.0);
+        let r = integ.advance(&Smooth, 0.0, &mut y, 10.0);
+        assert_eq!(
+            r,
+            Err(SolverError::TooManySteps {
+                t_start: 0.0,
+                t_end: 10.0,
+                max_steps: 10
+            })
+        );
+        assert_eq!(y, Smooth::exact(0.0));
+    }
+
+    /// Singular iteration matrix: J = I/(gamma h) for the one step size tried.
+    struct SingularAt {
+        inv_gamma_h: f64,
+    }
+
+    impl OdeSystem<4> for SingularAt {
+        fn rhs(&self, _t: f64, y: &V4) -> V4 {
+            y * self.inv_gamma_h
+        }
+        fn jacobian(&self, _t: f64, _y: &V4) -> (M4, V4) {
+            (M4::identity() * self.inv_gamma_h, V4::zeros())
+        }
+    }
+
+    #[test]
+    fn singular_matrix_halves_the_step() {
+        // The first RODAS4 step of length h = t_end is singular; h/2 is not.
+        let h = 1e-3;
+        let sys = SingularAt {
+            inv_gamma_h: 1.0 / (RODAS4.gamma * h),
+        };
+        let mut integ = Integrator::new(tol4(1e-3, 1e-6));
+        integ.force_method(Some(Method::Rodas4));
+        let mut y = V4::repeat(1e-3);
+        let r = integ.advance(&sys, 0.0, &mut y, h);
+        let st = integ.stats();
+        println!("singular: {r:?} {st:?} {y}");
+        assert!(st.rejected_steps >= 1);
+        assert!(r.is_ok() || matches!(r, Err(SolverError::StepSizeUnderflow { .. })));
+    }
+
+    // ------------------------------------------------------------------
+    // 7. Copy semantics
+    // ------------------------------------------------------------------
+
+    #[test]
+    fn copied_integrator_continues_bit_identically() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        for forced in [None, Some(Method::Rodas4)] {
+            let mut a = Integrator::new(tol4(1e-8, 1e-10));
+            a.force_method(forced);
+            let mut ya = V4::new(1.0, -1.0, 0.5, 2.0);
+            for k in 0..300 {
+                a.advance(&prob, k as f64 * 1e-4, &mut ya, (k + 1) as f64 * 1e-4)
+                    .unwrap();
+            }
+            let mut b = a;
+            let mut yb = ya;
+            for k in 300..600 {
+                let (t, t_end) = (k as f64 * 1e-4, (k + 1) as f64 * 1e-4);
+                a.advance(&prob, t, &mut ya, t_end).unwrap();
+                b.advance(&prob, t, &mut yb, t_end).unwrap();
+            }
+            assert_eq!(ya.map(f64::to_bits), yb.map(f64::to_bits));
+            assert_eq!(a, b);
+            assert_eq!(a.stats(), b.stats());
+        }
+    }
+
+    // ------------------------------------------------------------------
+    // Switching back and hysteresis
+    // ------------------------------------------------------------------
+
+    /// y0' = -lambda(t) (y0 - cos t), lambda decaying from 1e6 to 1;
+    /// y1' = -y1: stiff first, non-stiff later.
+    struct FadingStiffness;
+
+    impl FadingStiffness {
+        fn lambda(t: f64) -> f64 {
+            1.0 + 1e6 * (-t / 0.05).exp()
+        }
+    }
+
+    impl OdeSystem<2> for FadingStiffness {
+        fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+            SVector::<f64, 2>::new(-Self::lambda(t) * (y[0] - t.cos()), -y[1])
+        }
+        fn jacobian(&self, t: f64, y: &SVector<f64, 2>) -> (SMatrix<f64, 2, 2>, SVector<f64, 2>) {
+            let l = Self::lambda(t);
+            let dl = -1e6 / 0.05 * (-t / 0.05).exp();
+            (
+                SMatrix::<f64, 2, 2>::new(-l, 0.0, 0.0, -1.0),
+                SVector::<f64, 2>::new(-dl * (y[0] - t.cos()) - l * t.sin(), 0.0),
+            )
+        }
+    }
+
+    #[test]
+    fn switches_back_to_dopri5_without_flip_flopping() {
+        let tol = Tolerances {
+            rtol: 1e-7,
+            atol: SVector::<f64, 2>::repeat(1e-10),
+        };
+        let mut auto = Integrator::new(tol);
+        let mut reference = Integrator::new(Tolerances {
+            rtol: 1e-11,
+            atol: SVector::<f64, 2>::repeat(1e-14),
+        });
+        reference.force_method(Some(Method::Rodas4));
+        let mut y = SVector::<f64, 2>::new(2.0, 1.0);
+        let mut yr = y;
+        let mut worst = 0.0f64;
+        let mut saw_rodas = false;
+        for k in 0..2000 {
+            let (t, t_end) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
+            auto.advance(&FadingStiffness, t, &mut y, t_end).unwrap();
+            reference.advance(&FadingStiffness, t, &mut yr, t_end).unwrap();
+            worst = worst.max((y - yr).amax());
+            saw_rodas |= auto.method() == Method::Rodas4;
+        }
+        println!(
+            "fading stiffness: worst abs err {worst:e}, {:?}, back-switches {}",
+            auto.stats(),
+            auto.nonstiff_switches()
+        );
+        assert!(saw_rodas);
+        assert_eq!(auto.method(), Method::DormandPrince54);
+        assert!(auto.stats().stiff_switches <= 2);
+        assert!(auto.nonstiff_switches() >= 1 && auto.nonstiff_switches() <= 2);
+        assert!(worst < 1e-5, "{worst}");
+    }
+
+    /// Production-like timing (run with --ignored --nocapture in release).
+    #[test]
+    #[ignore]
+    fn timing_production_like() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let mut best = f64::INFINITY;
+        for _ in 0..20 {
+            let mut integ = Integrator::new(tol4(1e-8, 1e-10));
+            let mut y = V4::new(1.0, -1.0, 0.5, 2.0);
+            let start = std::time::Instant::now();
+            for k in 0..20_000 {
+                integ
+                    .advance(&prob, k as f64 * 1e-4, &mut y, (k + 1) as f64 * 1e-4)
+                    .unwrap();
+            }
+            let ns = start.elapsed().as_nanos() as f64 / 20_000.0;
+            std::hint::black_box(y);
+            best = best.min(ns);
+        }
+        println!("advance(): {best:.1} ns per call (best of 20 runs of 20000 calls)");
+    }
+}
+
+
+#[cfg(test)]
+mod scratch {
+    use super::*;
+    use nalgebra::{Matrix4, Vector4};
+    type V4 = Vector4<f64>;
+    type M4 = Matrix4<f64>;
+    /// y0 = 1/(1+t^2): y0' = -2 t y0^2; y1 = 1/(2 - sin t): y1' = y1^2 cos t;
+    /// (y2, y3) = (cos(t^2/2), sin(t^2/2)) driven nonlinearly:  y2' = -t y3 (y2^2+y3^2), y3' = t y2 (y2^2+y3^2)
+    struct P;
+    impl P {
+        fn exact(t: f64) -> V4 {
+            V4::new(1.0 / (1.0 + t * t), 1.0 / (2.0 - t.sin()), (0.5 * t * t).cos(), (0.5 * t * t).sin())
+        }
+    }
+    impl OdeSystem<4> for P {
+        fn rhs(&self, t: f64, y: &V4) -> V4 {
+            let r = y[2] * y[2] + y[3] * y[3];
+            V4::new(-2.0 * t * y[0] * y[0], y[1] * y[1] * t.cos(), -t * y[3] * r, t * y[2] * r)
+        }
+        fn jacobian(&self, t: f64, y: &V4) -> (M4, V4) {
+            let r = y[2] * y[2] + y[3] * y[3];
+            let j = M4::new(
+                -4.0 * t * y[0], 0.0, 0.0, 0.0,
+                0.0, 2.0 * y[1] * t.cos(), 0.0, 0.0,
+                0.0, 0.0, -2.0 * t * y[3] * y[2], -t * r - 2.0 * t * y[3] * y[3],
+                0.0, 0.0, t * r + 2.0 * t * y[2] * y[2], 2.0 * t * y[2] * y[3],
+            );
+            (j, V4::new(-2.0 * y[0] * y[0], -y[1] * y[1] * t.sin(), -y[3] * r, y[2] * r))
+        }
+    }
+    #[test]
+    fn scan() {
+        for tend in [2.0, 3.0] {
+        for m in [Method::DormandPrince54, Method::Rodas4] {
+            let mut prev: Option<(V4, f64)> = None;
+            for k in 0..8 {
+                let h = 0.4 / 2f64.powi(k);
+                let n = (tend / h).round() as usize;
+                let mut y = P::exact(0.0);
+                for i in 0..n { y = fixed_step(m, &P, i as f64 * h, &y, h).unwrap(); }
+                let e = (y - P::exact(tend)).abs();
+                let em = e.amax();
+                if let Some((p, pm)) = prev { println!("T={tend} {m:?} h={h} max={em:.3e} ord_max={:.3} orders={:?}", (pm/em).log2(), p.component_div(&e).map(|x| (x.log2()*100.0).round()/100.0).as_slice()); }
+                prev = Some((e, em));
+            }
+        }
+        }
+    }
+}

@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# The project's whole test command (README and CI both run `bash tests/run.sh`):
+#   1. cargo fmt --check
+#   2. cargo clippy --all-targets -- -D warnings
+#   3. cargo run --release -- package      (builds fmu/VibratingValve.fmu)
+#   4. cargo test --release
+#   5. the Python tests of the FMU (tests/python) in the venv target/test-venv,
+#      created from tests/python/requirements.txt when absent or out of date.
+# Any failure stops the script with a non-zero exit code.
+#
+# Environment: PYTHON (default python3) is the interpreter the venv is made from.
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+STEP="start"
+step() {
+    STEP="$*"
+    printf '\n==> %s\n' "$STEP"
+}
+on_exit() {
+    local rc=$?
+    if [ "$rc" -ne 0 ]; then
+        printf '\nrun.sh: FAILED in step "%s" (exit code %d)\n' "$STEP" "$rc" >&2
+    fi
+}
+trap on_exit EXIT
+
+step "cargo fmt --check"
+cargo fmt --check
+
+step "cargo clippy --all-targets -- -D warnings"
+cargo clippy --all-targets -- -D warnings
+
+step "cargo run --release -- package"
+cargo run --release -- package
+if [ ! -f fmu/VibratingValve.fmu ]; then
+    echo "error: 'cargo run --release -- package' did not produce fmu/VibratingValve.fmu" >&2
+    exit 1
+fi
+
+step "cargo test --release"
+cargo test --release
+
+step "Python test environment (target/test-venv)"
+PYTHON="${PYTHON:-python3}"
+VENV="target/test-venv"
+REQ="tests/python/requirements.txt"
+# The venv keeps a copy of the requirements it was made from and the version of
+# the interpreter; it is rebuilt when either differs (or an install was cut short).
+STAMP_REQ="$VENV/requirements.installed.txt"
+STAMP_PY="$VENV/python-version.installed.txt"
+PY_VERSION="$("$PYTHON" -c 'import sys; print(sys.version)')"
+if [ -x "$VENV/bin/python" ] && [ -f "$STAMP_REQ" ] && cmp -s "$REQ" "$STAMP_REQ" \
+    && [ -f "$STAMP_PY" ] && [ "$(cat "$STAMP_PY")" = "$PY_VERSION" ]; then
+    echo "target/test-venv is up to date with $REQ"
+else
+    echo "creating target/test-venv from $REQ"
+    rm -rf "$VENV"
+    mkdir -p target
+    if ! "$PYTHON" -m venv "$VENV"; then
+        echo "error: '$PYTHON -m venv $VENV' failed (on Debian: apt-get install python3-venv)" >&2
+        exit 1
+    fi
+    # a newer pip is nice to have, not required: warn and go on if it fails
+    if ! "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip; then
+        echo "warning: could not upgrade pip in $VENV; using the bundled pip" >&2
+    fi
+    if ! "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$REQ"; then
+        echo "error: pip install -r $REQ failed; removing the incomplete $VENV" >&2
+        rm -rf "$VENV"
+        exit 1
+    fi
+    # stamps last, so that an interrupted install is redone next time
+    printf '%s\n' "$PY_VERSION" >"$STAMP_PY"
+    cp "$REQ" "$STAMP_REQ"
+fi
+
+step "pytest tests/python"
+"$VENV/bin/python" -m pytest -q -p no:cacheprovider tests/python
+
+STEP="summary"
+echo
+echo "run.sh: OK: cargo fmt, cargo clippy, package, cargo test and the Python FMU tests all passed"
