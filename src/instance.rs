@@ -688,7 +688,7 @@ impl Instance {
         }
         let ode = ValveOde {
             valve: &self.sim.valve,
-            excitation: &self.sim.excitation,
+            excitation: self.sim.excitation.from_step_start(t),
             inputs: self.sim.settings.inputs,
         };
         let mut y = self.sim.y;

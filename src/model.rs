@@ -82,17 +82,93 @@ impl Excitation {
         self.ripple_amplitude != 0.0 && self.omega_z != 0.0
     }
 
+    /// The excitation over one communication step that starts at `t0`: the phases at `t0`
+    /// are worked out once, so that the solver's stages need no sine or cosine.
+    pub fn from_step_start(&self, t0: f64) -> StepExcitation {
+        let (vibrates, ripples) = (self.vibrates(), self.ripples());
+        StepExcitation {
+            t0,
+            vibration: Oscillator::at(if vibrates { self.omega_w } else { 0.0 }, t0),
+            ripple: Oscillator::at(if ripples { self.omega_z } else { 0.0 }, t0),
+            w0: if vibrates { self.w0 } else { 0.0 },
+            ripple_amplitude: if ripples { self.ripple_amplitude } else { 0.0 },
+        }
+    }
+
+    /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
+    pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
+        self.from_step_start(t).inputs_at(t, u)
+    }
+
+    /// d(w, w_dot, Q_p)/dt of the built-in excitation at time `t`.
+    pub fn input_rates(&self, t: f64, u: &Inputs) -> Vector3<f64> {
+        self.from_step_start(t).input_rates(t, u)
+    }
+}
+
+/// `sin(omega t)` and `cos(omega t)` near a time `t0` where they are known, by the angle-sum
+/// formulas with the Taylor series of `sin` and `cos` of the small angle `omega (t - t0)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Oscillator {
+    omega: f64,
+    sin0: f64,
+    cos0: f64,
+}
+
+impl Oscillator {
+    fn at(omega: f64, t0: f64) -> Self {
+        let (sin0, cos0) = if omega == 0.0 {
+            (0.0, 1.0)
+        } else {
+            (omega * t0).sin_cos()
+        };
+        Oscillator { omega, sin0, cos0 }
+    }
+
+    /// `(sin(omega t), cos(omega t))` for `t = t0 + dt`.
+    #[inline]
+    fn sin_cos(&self, dt: f64) -> (f64, f64) {
+        let x = self.omega * dt;
+        // Below 0.1 rad the series to x^9 and x^10 is exact to 1e-19 relative.
+        let (s, c) = if x.abs() <= 0.1 {
+            let x2 = x * x;
+            let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+            let c = 1.0
+                - x2 / 2.0
+                    * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+            (s, c)
+        } else {
+            x.sin_cos()
+        };
+        (self.sin0 * c + self.cos0 * s, self.cos0 * c - self.sin0 * s)
+    }
+}
+
+/// The built-in excitation over one communication step (see [`Excitation::from_step_start`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepExcitation {
+    t0: f64,
+    vibration: Oscillator,
+    ripple: Oscillator,
+    /// 0 when the vibration is off.
+    w0: f64,
+    /// 0 when the ripple is off.
+    ripple_amplitude: f64,
+}
+
+impl StepExcitation {
     /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
     #[inline]
     pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
         let mut total = *u;
-        if self.vibrates() {
-            let (s, c) = (self.omega_w * t).sin_cos();
+        if self.w0 != 0.0 {
+            let (s, c) = self.vibration.sin_cos(t - self.t0);
             total.w += self.w0 * s;
-            total.w_dot += self.w0 * self.omega_w * c;
+            total.w_dot += self.w0 * self.vibration.omega * c;
         }
-        if self.ripples() {
-            total.Q_p *= 1.0 + self.ripple_amplitude * (self.omega_z * t).sin();
+        if self.ripple_amplitude != 0.0 {
+            let (s, _) = self.ripple.sin_cos(t - self.t0);
+            total.Q_p *= 1.0 + self.ripple_amplitude * s;
         }
         total
     }
@@ -101,13 +177,16 @@ impl Excitation {
     /// are constant over a step).
     pub fn input_rates(&self, t: f64, u: &Inputs) -> Vector3<f64> {
         let mut rates = Vector3::zeros();
-        if self.vibrates() {
-            let (s, c) = (self.omega_w * t).sin_cos();
-            rates[0] = self.w0 * self.omega_w * c;
-            rates[1] = -self.w0 * self.omega_w * self.omega_w * s;
+        if self.w0 != 0.0 {
+            let omega = self.vibration.omega;
+            let (s, c) = self.vibration.sin_cos(t - self.t0);
+            rates[0] = self.w0 * omega * c;
+            rates[1] = -self.w0 * omega * omega * s;
         }
-        if self.ripples() {
-            rates[2] = u.Q_p * self.ripple_amplitude * self.omega_z * (self.omega_z * t).cos();
+        if self.ripple_amplitude != 0.0 {
+            let omega = self.ripple.omega;
+            let (_, c) = self.ripple.sin_cos(t - self.t0);
+            rates[2] = u.Q_p * self.ripple_amplitude * omega * c;
         }
         rates
     }
@@ -117,7 +196,7 @@ impl Excitation {
 /// and the built-in excitation running.
 pub struct ValveOde<'a> {
     pub valve: &'a Valve,
-    pub excitation: &'a Excitation,
+    pub excitation: StepExcitation,
     pub inputs: Inputs,
 }
 
@@ -182,6 +261,22 @@ mod tests {
     fn ripple_frequency_follows_the_parity_of_z() {
         assert!((ripple_frequency(10, 1450.0) - 241.666_666_666_666_7).abs() < 1e-9);
         assert!((ripple_frequency(9, 1450.0) - 435.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_step_oscillator_matches_sin_and_cos() {
+        for omega in [2.0 * PI * 60.0, 2.0 * PI * 241.7, 2.0 * PI * 0.5] {
+            for t0 in [0.0, 0.37, 1.9999] {
+                let o = Oscillator::at(omega, t0);
+                for dt in [0.0, 1e-7, 3.3e-5, 1e-4, 2.5e-4, 1e-3, 0.05] {
+                    let (s, c) = o.sin_cos(dt);
+                    let (se, ce) = (omega * (t0 + dt)).sin_cos();
+                    // Both sides carry the rounding of omega * t, a few ulps of the phase.
+                    let tol = 8.0 * f64::EPSILON * (omega * (t0 + dt)).abs().max(1.0);
+                    assert!((s - se).abs() < tol && (c - ce).abs() < tol, "{omega} {t0} {dt}");
+                }
+            }
+        }
     }
 
     #[test]

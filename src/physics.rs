@@ -159,6 +159,11 @@ pub struct Valve {
     sqrt_2_over_rho: f64,
     /// `0.72 / sqrt(zeta)` of seed eq. 4.
     flow_force_coefficient: f64,
+    /// Reciprocals, so that the right-hand side multiplies instead of dividing.
+    inv_m: f64,
+    inv_x_m: f64,
+    inv_c_k1: f64,
+    inv_c_k2: f64,
 }
 
 impl Valve {
@@ -169,6 +174,10 @@ impl Valve {
             cos_alpha: params.alpha.cos(),
             sqrt_2_over_rho: (2.0 / params.rho).sqrt(),
             flow_force_coefficient: 0.72 / params.zeta.sqrt(),
+            inv_m: 1.0 / params.m,
+            inv_x_m: 1.0 / params.x_m,
+            inv_c_k1: 1.0 / params.c_k1,
+            inv_c_k2: 1.0 / params.c_k2,
         }
     }
 
@@ -198,7 +207,7 @@ impl Valve {
     /// `A_x = 4 * (1/2) * s_s * o^2 / x_m`: four triangular notches (seed eq. 4, reading 1).
     #[inline]
     pub fn orifice_area(&self, o: f64) -> f64 {
-        4.0 * 0.5 * self.params.s_s * o * o / self.params.x_m
+        4.0 * 0.5 * self.params.s_s * o * o * self.inv_x_m
     }
 
     /// `F_d = (0.72 / sqrt(zeta)) * A_x * (p1 - p2)` (seed eq. 4).
@@ -248,9 +257,9 @@ impl Valve {
         let friction = self.b * (y[V] - u.w_dot * self.cos_alpha);
         State::new(
             y[V],
-            (p.F_M - friction - F_d - spring) / p.m,
-            (u.Q_p - Q_v - p.a_p1 * y[P1]) / p.c_k1,
-            (Q_v - Q_t) / p.c_k2,
+            (p.F_M - friction - F_d - spring) * self.inv_m,
+            (u.Q_p - Q_v - p.a_p1 * y[P1]) * self.inv_c_k1,
+            (Q_v - Q_t) * self.inv_c_k2,
         )
     }
 

@@ -1,0 +1,152 @@
+//! Benchmark of `fmi2DoStep` through the real shared library's C API (issue 2, section 8):
+//! 2 s of model time at seed Table 2 with Table 3's 60 Hz forcing, at a communication step
+//! of 1e-4 s. It prints the ns per `fmi2DoStep`, the RHS evaluations per step, the
+//! real-time factor and the heap allocations per step, as medians over repeated runs.
+//!
+//! Allocations are counted by defining `malloc` and its relatives here: the executable is
+//! linked with --export-dynamic (build.rs), so the FMU's calls bind to these, which count
+//! and forward to glibc's own allocator.
+
+use std::ffi::c_void;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::time::Instant;
+use vibrating_valve::fmi::fmi2OK;
+use vibrating_valve::fmi::import::{Library, Slave};
+use vibrating_valve::{model_description, package, variables};
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+extern "C" {
+    fn __libc_malloc(size: usize) -> *mut c_void;
+    fn __libc_calloc(n: usize, size: usize) -> *mut c_void;
+    fn __libc_realloc(p: *mut c_void, size: usize) -> *mut c_void;
+    fn __libc_memalign(align: usize, size: usize) -> *mut c_void;
+}
+
+/// # Safety
+/// The C contract of malloc.
+#[no_mangle]
+pub unsafe extern "C" fn malloc(size: usize) -> *mut c_void {
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    // SAFETY: forwards to glibc's allocator with the same contract.
+    unsafe { __libc_malloc(size) }
+}
+
+/// # Safety
+/// The C contract of calloc.
+#[no_mangle]
+pub unsafe extern "C" fn calloc(n: usize, size: usize) -> *mut c_void {
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    // SAFETY: forwards to glibc's allocator with the same contract.
+    unsafe { __libc_calloc(n, size) }
+}
+
+/// # Safety
+/// The C contract of realloc.
+#[no_mangle]
+pub unsafe extern "C" fn realloc(p: *mut c_void, size: usize) -> *mut c_void {
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    // SAFETY: forwards to glibc's allocator with the same contract.
+    unsafe { __libc_realloc(p, size) }
+}
+
+/// # Safety
+/// The C contract of posix_memalign.
+#[no_mangle]
+pub unsafe extern "C" fn posix_memalign(out: *mut *mut c_void, align: usize, size: usize) -> i32 {
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    // SAFETY: forwards to glibc's allocator; out is a valid pointer by the C contract.
+    unsafe {
+        let p = __libc_memalign(align, size);
+        if p.is_null() {
+            return 12; // ENOMEM
+        }
+        *out = p;
+    }
+    0
+}
+
+/// # Safety
+/// The C contract of aligned_alloc.
+#[no_mangle]
+pub unsafe extern "C" fn aligned_alloc(align: usize, size: usize) -> *mut c_void {
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    // SAFETY: forwards to glibc's allocator with the same contract.
+    unsafe { __libc_memalign(align, size) }
+}
+
+fn vr(name: &str) -> u32 {
+    variables::by_name(name).expect("declared").0
+}
+
+struct Run {
+    ns_per_step: f64,
+    rhs_per_step: f64,
+    allocations_per_step: f64,
+    real_time_factor: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn run(lib: &Library, tolerance: Option<f64>) -> Run {
+    let slave = Slave::instantiate(lib, "bench", &model_description::guid(), false).expect("instantiate");
+    assert_eq!(slave.set_real(&[vr("w0"), vr("f_w")], &[0.58e-3, 60.0]), fmi2OK);
+    assert_eq!(slave.initialize(tolerance, 0.0, Some(2.0)), fmi2OK);
+    // Turn on the solver statistics only to read the RHS count at the end.
+    let h = 1e-4;
+    let steps = 20_000;
+    let allocations_before = ALLOCATIONS.load(Relaxed);
+    let start = Instant::now();
+    for k in 0..steps {
+        let status = slave.do_step(k as f64 * h, h);
+        if status != fmi2OK {
+            panic!("fmi2DoStep failed: {:?}", slave.messages());
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let allocations = ALLOCATIONS.load(Relaxed) - allocations_before;
+    assert_eq!(slave.set_debug_logging(true, &["logSolver"]), fmi2OK);
+    assert_eq!(slave.terminate(), fmi2OK);
+    let stats = slave
+        .messages()
+        .into_iter()
+        .find(|m| m.category == "logSolver" && m.text.contains("RHS"))
+        .expect("solver statistics are logged at fmi2Terminate");
+    let rhs: f64 = stats
+        .text
+        .split(", ")
+        .find_map(|part| part.strip_suffix(" RHS and").or_else(|| part.split(" RHS").next().filter(|_| part.contains(" RHS"))))
+        .and_then(|n| n.trim().parse().ok())
+        .expect("RHS count in the statistics");
+    Run {
+        ns_per_step: elapsed * 1e9 / steps as f64,
+        rhs_per_step: rhs / steps as f64,
+        allocations_per_step: allocations as f64 / steps as f64,
+        real_time_factor: 2.0 / elapsed,
+    }
+}
+
+fn main() {
+    let path = package::built_library().expect("build the library first: cargo build --release");
+    let lib = Library::load(&path).expect("load the FMU library");
+    println!("fmi2DoStep benchmark: {} through dlopen", path.display());
+    println!("case: Table 2, Table 3 60 Hz (w0 = 0.58 mm), 2 s, communication step 1e-4 s, medians of 15 runs\n");
+    println!(
+        "{:>12} {:>14} {:>12} {:>16} {:>18}",
+        "tolerance", "ns/fmi2DoStep", "RHS/step", "real-time factor", "allocations/step"
+    );
+    for tolerance in [None, Some(1e-8)] {
+        let runs: Vec<Run> = (0..15).map(|_| run(&lib, tolerance)).collect();
+        let label = tolerance.map(|t| format!("{t:e}")).unwrap_or_else(|| "default 1e-6".into());
+        println!(
+            "{label:>12} {:>14.1} {:>12.2} {:>16.0} {:>18.3}",
+            median(runs.iter().map(|r| r.ns_per_step).collect()),
+            median(runs.iter().map(|r| r.rhs_per_step).collect()),
+            median(runs.iter().map(|r| r.real_time_factor).collect()),
+            runs.iter().map(|r| r.allocations_per_step).fold(0.0, f64::max),
+        );
+    }
+}
