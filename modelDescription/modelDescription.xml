@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="VibratingValve" guid="{f1ff71ed-3f34-7e5d-d0af-5909963e5cf0}" description="Proportional spool valve on a vibrating frame, with the volumes before and after it and a throttle to tank (seed eq. 6 of &apos;Identification of pressure pulsation spectrum in a hydraulic system with a vibrating proportional valve&apos;, JVC 2023)" generationTool="vibrating_valve 0.1.0" version="0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="VibratingValve" guid="{3f77427d-fd40-1985-57d9-b9f109ce3521}" description="Proportional spool valve on a vibrating frame, with the volumes before and after it and a throttle to tank (seed eq. 6 of &apos;Identification of pressure pulsation spectrum in a hydraulic system with a vibrating proportional valve&apos;, JVC 2023)" generationTool="vibrating_valve 0.1.0" version="0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="VibratingValve" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -147,7 +147,7 @@
     <ScalarVariable name="C_v" valueReference="27" description="Valve-edge flow coefficient" causality="parameter" variability="fixed">
       <Real min="0" start="0.75"/>
     </ScalarVariable>
-    <ScalarVariable name="p_reg" valueReference="28" description="Regularisation pressure of the orifice square roots, regRoot(dp, p_reg)" causality="parameter" variability="fixed">
+    <ScalarVariable name="p_reg" valueReference="28" description="Half-width of the pressure band around zero in which the orifice square roots are replaced by a C1 cubic" causality="parameter" variability="fixed">
       <Real unit="Pa" displayUnit="bar" min="0" start="100"/>
     </ScalarVariable>
     <ScalarVariable name="relative_opening" valueReference="29" description="Orifice opening relative to the vibrating body, X - w cos(alpha), instead of the paper&apos;s absolute X" causality="parameter" variability="fixed">

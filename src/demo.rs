@@ -2,8 +2,8 @@
 //! demonstration and the benchmark use it.
 
 use crate::analysis::{harmonic_amplitude, mean};
-use crate::fmi::import::{Library, Slave};
 use crate::fmi::fmi2OK;
+use crate::fmi::import::{Library, Slave};
 use crate::model_description;
 use crate::variables::by_name;
 use std::time::{Duration, Instant};
@@ -32,7 +32,9 @@ pub struct CaseResult {
 }
 
 fn vr(name: &str) -> u32 {
-    by_name(name).unwrap_or_else(|| panic!("{name} is declared")).0
+    by_name(name)
+        .unwrap_or_else(|| panic!("{name} is declared"))
+        .0
 }
 
 /// Run `case` for `t_end` seconds with communication step `h` and the given tolerance
@@ -48,12 +50,13 @@ pub fn run(
         let log: Vec<String> = slave.messages().into_iter().map(|m| m.text).collect();
         format!("{what} failed: {}", log.join("; "))
     };
-    let slave = Slave::instantiate(lib, "demo", &model_description::guid(), false).map_err(|m| {
-        format!(
-            "fmi2Instantiate failed: {}",
-            m.into_iter().map(|m| m.text).collect::<Vec<_>>().join("; ")
-        )
-    })?;
+    let slave =
+        Slave::instantiate(lib, "demo", &model_description::guid(), false).map_err(|m| {
+            format!(
+                "fmi2Instantiate failed: {}",
+                m.into_iter().map(|m| m.text).collect::<Vec<_>>().join("; ")
+            )
+        })?;
     let mut names = vec![vr("w0"), vr("f_w")];
     let mut values = vec![case.w0, case.f];
     if let Some(c) = case.c_k2 {

@@ -10,7 +10,10 @@ use vibrating_valve::model::TABLE3;
 use vibrating_valve::{model_description, package, physics, variables};
 
 #[derive(Parser)]
-#[command(version, about = "The VibratingValve FMU (FMI 2.0 Co-Simulation) and its tools")]
+#[command(
+    version,
+    about = "The VibratingValve FMU (FMI 2.0 Co-Simulation) and its tools"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -35,7 +38,10 @@ fn root() -> PathBuf {
 fn package_fmu() -> Result<PathBuf, String> {
     let lib = package::built_library().map_err(|e| e.to_string())?;
     let fmu = package::package(&root(), &lib).map_err(|e| e.to_string())?;
-    println!("wrote {}", fmu.strip_prefix(root()).unwrap_or(&fmu).display());
+    println!(
+        "wrote {}",
+        fmu.strip_prefix(root()).unwrap_or(&fmu).display()
+    );
     Ok(fmu)
 }
 

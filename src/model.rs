@@ -132,10 +132,14 @@ impl Oscillator {
         // Below 0.1 rad the series to x^9 and x^10 is exact to 1e-19 relative.
         let (s, c) = if x.abs() <= 0.1 {
             let x2 = x * x;
-            let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+            let s = x
+                * (1.0
+                    + x2 * (-1.0 / 6.0
+                        + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));
             let c = 1.0
-                - x2 / 2.0
-                    * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+                + x2 * (-0.5
+                    + x2 * (1.0 / 24.0
+                        + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0 - x2 * (1.0 / 3628800.0)))));
             (s, c)
         } else {
             x.sin_cos()
@@ -158,7 +162,7 @@ pub struct StepExcitation {
 
 impl StepExcitation {
     /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
-    #[inline]
+    #[inline(always)]
     pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
         let mut total = *u;
         if self.w0 != 0.0 {
@@ -273,7 +277,10 @@ mod tests {
                     let (se, ce) = (omega * (t0 + dt)).sin_cos();
                     // Both sides carry the rounding of omega * t, a few ulps of the phase.
                     let tol = 8.0 * f64::EPSILON * (omega * (t0 + dt)).abs().max(1.0);
-                    assert!((s - se).abs() < tol && (c - ce).abs() < tol, "{omega} {t0} {dt}");
+                    assert!(
+                        (s - se).abs() < tol && (c - ce).abs() < tol,
+                        "{omega} {t0} {dt}"
+                    );
                 }
             }
         }
@@ -297,13 +304,19 @@ mod tests {
             (b.Q_p - a.Q_p) / (2.0 * dt),
         ];
         for i in 0..3 {
-            assert!((fd[i] - r[i]).abs() < 1e-6 * r[i].abs(), "{i}: {} vs {}", fd[i], r[i]);
+            assert!(
+                (fd[i] - r[i]).abs() < 1e-6 * r[i].abs(),
+                "{i}: {} vs {}",
+                fd[i],
+                r[i]
+            );
         }
         // The ripple swings by delta * Q_p peak to peak.
         let q: Vec<f64> = (0..10_000)
             .map(|k| e.inputs_at(k as f64 * 1e-6, &s.inputs).Q_p)
             .collect();
-        let swing = q.iter().cloned().fold(f64::MIN, f64::max) - q.iter().cloned().fold(f64::MAX, f64::min);
+        let swing =
+            q.iter().cloned().fold(f64::MIN, f64::max) - q.iter().cloned().fold(f64::MAX, f64::min);
         assert!((swing / s.inputs.Q_p - 0.05).abs() < 1e-5);
     }
 }

@@ -58,7 +58,10 @@ fn document(guid: &str) -> io::Result<Vec<u8>> {
             ("modelName", MODEL_NAME),
             ("guid", guid),
             ("description", DESCRIPTION),
-            ("generationTool", concat!("vibrating_valve ", env!("CARGO_PKG_VERSION"))),
+            (
+                "generationTool",
+                concat!("vibrating_valve ", env!("CARGO_PKG_VERSION")),
+            ),
             ("version", env!("CARGO_PKG_VERSION")),
             ("variableNamingConvention", "flat"),
             ("numberOfEventIndicators", "0"),
@@ -79,32 +82,37 @@ fn document(guid: &str) -> io::Result<Vec<u8>> {
                     ("providesDirectionalDerivative", "false"),
                 ])
                 .write_empty()?;
-            w.create_element("UnitDefinitions").write_inner_content(|w| {
-                for u in variables::units() {
-                    w.create_element("Unit")
-                        .with_attribute(("name", u.name))
-                        .write_inner_content(|w| {
-                            let mut base: Vec<(&str, String)> = [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)]
-                                .into_iter()
-                                .filter(|(_, e)| *e != 0)
-                                .map(|(k, e)| (k, e.to_string()))
-                                .collect();
-                            if u.factor != 1.0 {
-                                base.push(("factor", number(u.factor)));
-                            }
-                            w.create_element("BaseUnit")
-                                .with_attributes(base.iter().map(|(k, v)| (*k, v.as_str())))
-                                .write_empty()?;
-                            if let Some(d) = &u.display {
-                                w.create_element("DisplayUnit")
-                                    .with_attributes([("name", d.name), ("factor", &number(d.factor))])
+            w.create_element("UnitDefinitions")
+                .write_inner_content(|w| {
+                    for u in variables::units() {
+                        w.create_element("Unit")
+                            .with_attribute(("name", u.name))
+                            .write_inner_content(|w| {
+                                let mut base: Vec<(&str, String)> =
+                                    [("kg", u.kg), ("m", u.m), ("s", u.s), ("rad", u.rad)]
+                                        .into_iter()
+                                        .filter(|(_, e)| *e != 0)
+                                        .map(|(k, e)| (k, e.to_string()))
+                                        .collect();
+                                if u.factor != 1.0 {
+                                    base.push(("factor", number(u.factor)));
+                                }
+                                w.create_element("BaseUnit")
+                                    .with_attributes(base.iter().map(|(k, v)| (*k, v.as_str())))
                                     .write_empty()?;
-                            }
-                            Ok(())
-                        })?;
-                }
-                Ok(())
-            })?;
+                                if let Some(d) = &u.display {
+                                    w.create_element("DisplayUnit")
+                                        .with_attributes([
+                                            ("name", d.name),
+                                            ("factor", &number(d.factor)),
+                                        ])
+                                        .write_empty()?;
+                                }
+                                Ok(())
+                            })?;
+                    }
+                    Ok(())
+                })?;
             w.create_element("LogCategories").write_inner_content(|w| {
                 for c in Category::ALL {
                     w.create_element("Category")
@@ -121,35 +129,43 @@ fn document(guid: &str) -> io::Result<Vec<u8>> {
                     ("stepSize", &number(DEFAULT_STEP_SIZE)),
                 ])
                 .write_empty()?;
-            w.create_element("ModelVariables").write_inner_content(|w| {
-                for (vr, v) in VARIABLES.iter().enumerate() {
-                    scalar_variable(w, vr, v)?;
-                }
-                Ok(())
-            })?;
-            w.create_element("ModelStructure").write_inner_content(|w| {
-                w.create_element("Outputs").write_inner_content(|w| {
-                    for i in indices(Causality::Output) {
-                        let deps: Vec<String> =
-                            output_dependencies(&VARIABLES[i - 1]).iter().map(|d| d.to_string()).collect();
-                        w.create_element("Unknown")
-                            .with_attributes([("index", i.to_string().as_str()), ("dependencies", &deps.join(" "))])
-                            .write_empty()?;
+            w.create_element("ModelVariables")
+                .write_inner_content(|w| {
+                    for (vr, v) in VARIABLES.iter().enumerate() {
+                        scalar_variable(w, vr, v)?;
                     }
                     Ok(())
                 })?;
-                // The initial outputs depend on every known (the equilibrium involves all
-                // parameters and the start inputs), which an absent `dependencies` says.
-                w.create_element("InitialUnknowns").write_inner_content(|w| {
-                    for i in indices(Causality::Output) {
-                        w.create_element("Unknown")
-                            .with_attribute(("index", i.to_string().as_str()))
-                            .write_empty()?;
-                    }
+            w.create_element("ModelStructure")
+                .write_inner_content(|w| {
+                    w.create_element("Outputs").write_inner_content(|w| {
+                        for i in indices(Causality::Output) {
+                            let deps: Vec<String> = output_dependencies(&VARIABLES[i - 1])
+                                .iter()
+                                .map(|d| d.to_string())
+                                .collect();
+                            w.create_element("Unknown")
+                                .with_attributes([
+                                    ("index", i.to_string().as_str()),
+                                    ("dependencies", &deps.join(" ")),
+                                ])
+                                .write_empty()?;
+                        }
+                        Ok(())
+                    })?;
+                    // The initial outputs depend on every known (the equilibrium involves all
+                    // parameters and the start inputs), which an absent `dependencies` says.
+                    w.create_element("InitialUnknowns")
+                        .write_inner_content(|w| {
+                            for i in indices(Causality::Output) {
+                                w.create_element("Unknown")
+                                    .with_attribute(("index", i.to_string().as_str()))
+                                    .write_empty()?;
+                            }
+                            Ok(())
+                        })?;
                     Ok(())
                 })?;
-                Ok(())
-            })?;
             Ok(())
         })?;
     let mut bytes = w.into_inner().into_inner();
@@ -251,7 +267,16 @@ mod tests {
 
     #[test]
     fn numbers_round_trip() {
-        for x in [0.0, 1.55e-12, 0.0344, 4884.0, 1.2e-4, 2.2744e6, 1e-6, 1.0 / 60.0] {
+        for x in [
+            0.0,
+            1.55e-12,
+            0.0344,
+            4884.0,
+            1.2e-4,
+            2.2744e6,
+            1e-6,
+            1.0 / 60.0,
+        ] {
             assert_eq!(number(x).parse::<f64>().unwrap(), x);
         }
     }
@@ -264,7 +289,13 @@ mod tests {
             let needle = format!("name=\"{}\" valueReference=\"{vr}\"", v.name);
             assert!(x.contains(&needle), "{needle}");
         }
-        let outputs = x.split("<Outputs>").nth(1).unwrap().split("</Outputs>").next().unwrap();
+        let outputs = x
+            .split("<Outputs>")
+            .nth(1)
+            .unwrap()
+            .split("</Outputs>")
+            .next()
+            .unwrap();
         for name in ["p1", "p2", "X", "V", "Q_v", "Q_t"] {
             let (vr, _) = variables::by_name(name).unwrap();
             assert!(outputs.contains(&format!("index=\"{}\"", vr + 1)), "{name}");

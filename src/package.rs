@@ -17,6 +17,8 @@ DOI 10.1177/10775463231215103";
 pub enum PackageError {
     #[error("the FMU's shared library {0} does not exist: build it with `cargo build --release`")]
     MissingLibrary(PathBuf),
+    #[error("{0} is not the library of this build ({1}): rebuild with `cargo build --release`")]
+    Stale(PathBuf, String),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -83,8 +85,9 @@ c_k2 p2'   = Q_v - Q_t
 b   = pi d_t l mu / h
 A_x = 4 (1/2) s_s o^2 / x_m,  o = max(0, X - x_p)  (or X - w cos(alpha) - x_p)
 F_d = (0.72 / sqrt(zeta)) A_x (p1 - p2)
-Q_v = C_v A_x sqrt(2/rho) regRoot(p1 - p2, p_reg)
-Q_t = C_q1 A_a sqrt(2/rho) regRoot(p2, p_reg),   regRoot(x, d) = x / (x^2 + d^2)^(1/4)
+Q_v = C_v A_x sqrt(2/rho) root(p1 - p2)
+Q_t = C_q1 A_a sqrt(2/rho) root(p2)
+root(x) = sign(x) sqrt(|x|) for |x| >= p_reg, else sqrt(p_reg) r (5 - r^2)/4 with r = x/p_reg
 </pre>
 <p>The solver inside the FMU is adaptive (Dormand-Prince 5(4), switching to the L-stable
 Rosenbrock method RODAS4 when the problem turns stiff); its relative tolerance comes from
@@ -103,21 +106,34 @@ communication step.</p>
     )
 }
 
-/// The shared library next to the running executable (`target/<profile>/`).
+/// The shared library built with the running executable. Cargo writes the cdylib of this
+/// crate to `target/<profile>/deps/` on every build, but copies it up to
+/// `target/<profile>/` only when the library target itself was asked for, so the copy in
+/// `deps/` is the current one. Test and bench executables live in `deps/` themselves.
 pub fn built_library() -> Result<PathBuf, PackageError> {
     let exe = std::env::current_exe().map_err(|e| PackageError::Io {
         path: PathBuf::from("current executable"),
         source: e,
     })?;
     let dir = exe.parent().unwrap_or(Path::new("."));
-    // Test and bench executables live one level deeper, in target/<profile>/deps.
-    for candidate in [dir.to_path_buf(), dir.join("..")] {
-        let lib = candidate.join("libvibrating_valve.so");
-        if lib.exists() {
-            return Ok(lib);
-        }
-    }
-    Err(PackageError::MissingLibrary(dir.join("libvibrating_valve.so")))
+    let name = "libvibrating_valve.so";
+    [dir.join("deps"), dir.to_path_buf(), dir.join("..")]
+        .into_iter()
+        .map(|d| d.join(name))
+        .find(|lib| lib.exists())
+        .ok_or_else(|| PackageError::MissingLibrary(dir.join("deps").join(name)))
+}
+
+/// Check that `library` is the build of this very code: it must accept this build's GUID.
+pub fn check_library(library: &Path) -> Result<(), PackageError> {
+    let lib = crate::fmi::import::Library::load(library)
+        .map_err(|why| PackageError::Stale(library.to_owned(), why))?;
+    crate::fmi::import::Slave::instantiate(&lib, "check", &model_description::guid(), false)
+        .map(drop)
+        .map_err(|messages| {
+            let why: Vec<String> = messages.into_iter().map(|m| m.text).collect();
+            PackageError::Stale(library.to_owned(), why.join("; "))
+        })
 }
 
 /// Write `<root>/fmu/VibratingValve.fmu` around `library`, and refresh
@@ -126,6 +142,7 @@ pub fn package(root: &Path, library: &Path) -> Result<PathBuf, PackageError> {
     if !library.exists() {
         return Err(PackageError::MissingLibrary(library.to_owned()));
     }
+    check_library(library)?;
     let xml = model_description::xml();
     let copy_dir = root.join("modelDescription");
     fs::create_dir_all(&copy_dir).map_err(io_at(&copy_dir))?;

@@ -116,20 +116,39 @@ pub enum EquilibriumError {
     NoConvergence { iterations: usize, step: f64 },
 }
 
-/// `regRoot(x, d) = x / (x^2 + d^2)^(1/4)`: the regularised signed square root of
-/// Modelica and Simscape (`MODEL.md` section 6). It equals `sign(x) sqrt(|x|)` to a relative
-/// `d^2 / (4 x^2)` for `|x| >> d`, and is linear with the finite slope `1/sqrt(d)` at zero,
-/// so a reversed pressure drop gives a reversed flow and the Jacobian stays bounded.
+/// The signed square root `sign(x) sqrt(|x|)` of the orifice equations, regularised
+/// around zero (`MODEL.md` section 6). For `|x| >= d` it is exactly the square root, so
+/// no operating point with a pressure drop above `d` moves at all (Table 2 has 84 200 Pa
+/// across the valve and 2.19 MPa across the throttle, against `d = p_reg = 100 Pa`).
+/// For `|x| < d` it is the odd cubic `sqrt(d) r (5 - r^2) / 4` with `r = x/d`, which
+/// matches the root's value and slope at `|x| = d` (so the function is C1), and has the
+/// finite slope `5 / (4 sqrt(d))` at zero. A reversed pressure drop gives a reversed flow,
+/// and the Jacobian stays bounded when the drop, or `p2`, passes through zero.
+///
+/// It was chosen over Modelica's `regRoot(x, d) = x / (x^2 + d^2)^(1/4)`, which shifts
+/// every operating point a little and costs two square roots and a division, where this
+/// costs one square root: the right-hand side is twice as fast.
 #[inline]
 pub fn reg_root(x: f64, d: f64) -> f64 {
-    x / (x * x + d * d).sqrt().sqrt()
+    let a = x.abs();
+    if a >= d {
+        a.sqrt().copysign(x)
+    } else {
+        let r = x / d;
+        d.sqrt() * r * (1.25 - 0.25 * r * r)
+    }
 }
 
-/// d regRoot / dx = (x^2/2 + d^2) / (x^2 + d^2)^(5/4).
+/// d reg_root / dx: `1 / (2 sqrt(|x|))` outside the cubic, `(5 - 3 r^2) / (4 sqrt(d))` inside.
 #[inline]
 pub fn reg_root_slope(x: f64, d: f64) -> f64 {
-    let s = x * x + d * d;
-    (0.5 * x * x + d * d) / (s * s.sqrt().sqrt())
+    let a = x.abs();
+    if a >= d {
+        0.5 / a.sqrt()
+    } else {
+        let r = x / d;
+        (1.25 - 0.75 * r * r) / d.sqrt()
+    }
 }
 
 /// Natural frequency of the undamped spool, `f0 = sqrt(c/m) / (2 pi)` [Hz] (seed eq. 7).
@@ -426,9 +445,21 @@ mod tests {
     #[test]
     fn natural_frequency_and_damping_match_model_md_section_4() {
         let p = table2();
-        assert!((natural_frequency(&p) - 59.97).abs() < 0.005, "{}", natural_frequency(&p));
-        assert!((viscous_friction(&p) - 13.78).abs() < 0.005, "{}", viscous_friction(&p));
-        assert!((damping_ratio(&p) - 0.53).abs() < 0.005, "{}", damping_ratio(&p));
+        assert!(
+            (natural_frequency(&p) - 59.97).abs() < 0.005,
+            "{}",
+            natural_frequency(&p)
+        );
+        assert!(
+            (viscous_friction(&p) - 13.78).abs() < 0.005,
+            "{}",
+            viscous_friction(&p)
+        );
+        assert!(
+            (damping_ratio(&p) - 0.53).abs() < 0.005,
+            "{}",
+            damping_ratio(&p)
+        );
     }
 
     #[test]
@@ -436,15 +467,30 @@ mod tests {
         let valve = Valve::new(table2());
         let y = valve.equilibrium(&TABLE2_INPUTS).unwrap();
         // MODEL.md gives 5 significant figures: X = 3.0130 mm, p1 = 22.744 bar, p2 = 21.902 bar.
-        assert!((y[X] * 1e3 - 3.0130).abs() < 0.00005, "X = {} mm", y[X] * 1e3);
-        assert!((y[P1] * 1e-5 - 22.744).abs() < 0.0005, "p1 = {} bar", y[P1] * 1e-5);
-        assert!((y[P2] * 1e-5 - 21.902).abs() < 0.0005, "p2 = {} bar", y[P2] * 1e-5);
+        assert!(
+            (y[X] * 1e3 - 3.0130).abs() < 0.00005,
+            "X = {} mm",
+            y[X] * 1e3
+        );
+        assert!(
+            (y[P1] * 1e-5 - 22.744).abs() < 0.0005,
+            "p1 = {} bar",
+            y[P1] * 1e-5
+        );
+        assert!(
+            (y[P2] * 1e-5 - 21.902).abs() < 0.0005,
+            "p2 = {} bar",
+            y[P2] * 1e-5
+        );
         assert!(y[V].abs() < 1e-15, "V = {}", y[V]);
         let leak = valve.params().a_p1 * y[P1] / TABLE2_INPUTS.Q_p;
         assert!((leak - 0.47).abs() < 0.005, "leakage share {leak}");
         // It is an equilibrium: every derivative vanishes to round-off.
         let f = valve.derivatives(&y, &TABLE2_INPUTS);
-        assert!(f[V].abs() < 1e-9 && f[P1].abs() < 1e-3 && f[P2].abs() < 1e-3, "{f}");
+        assert!(
+            f[V].abs() < 1e-9 && f[P1].abs() < 1e-3 && f[P2].abs() < 1e-3,
+            "{f}"
+        );
     }
 
     /// The exact (unregularised) steady state, solved by bisection on p2 alone: an
@@ -489,7 +535,12 @@ mod tests {
         let regularised = Valve::new(p).equilibrium(&TABLE2_INPUTS).unwrap();
         for i in [X, P1, P2] {
             let r = rel(regularised[i], exact[i]);
-            assert!(r < 1e-4, "state {i}: {} vs {} ({r:e})", regularised[i], exact[i]);
+            assert!(
+                r < 1e-4,
+                "state {i}: {} vs {} ({r:e})",
+                regularised[i],
+                exact[i]
+            );
         }
         // And the pressure drop across the valve, the most sensitive quantity.
         let dp_exact = exact[P1] - exact[P2];
@@ -498,19 +549,31 @@ mod tests {
     }
 
     #[test]
-    fn reg_root_is_an_odd_square_root_with_finite_slope() {
+    fn reg_root_is_an_odd_c1_square_root_with_finite_slope() {
         let d = 100.0;
-        for x in [1e4, 8.42e4, 2.19e6] {
-            assert!(rel(reg_root(x, d), x.sqrt()) < d * d / (4.0 * x * x) * 1.01);
+        for x in [100.0, 1e4, 8.42e4, 2.19e6] {
+            assert_eq!(reg_root(x, d), x.sqrt());
             assert_eq!(reg_root(-x, d), -reg_root(x, d));
         }
         assert_eq!(reg_root(0.0, d), 0.0);
-        assert!((reg_root_slope(0.0, d) - 1.0 / d.sqrt()).abs() < 1e-15);
-        // The slope is the derivative.
-        for x in [-3e3_f64, -50.0, 0.0, 20.0, 4e4] {
-            let e = 1e-3 * (1.0 + x.abs());
+        assert_eq!(reg_root_slope(0.0, d), 1.25 / d.sqrt());
+        // C1 at the joins: value and slope agree from both sides.
+        for x in [d, -d] {
+            let below = x * (1.0 - 1e-12);
+            let above = x * (1.0 + 1e-12);
+            assert!((reg_root(below, d) - reg_root(above, d)).abs() < 1e-9);
+            assert!((reg_root_slope(below, d) - reg_root_slope(above, d)).abs() < 1e-9);
+        }
+        // Monotone, and the slope is the derivative.
+        for x in [-3e3_f64, -99.0, -50.0, 0.0, 20.0, 99.5, 100.5, 4e4] {
+            assert!(reg_root_slope(x, d) > 0.0);
+            let e = 1e-4 * (1.0 + x.abs().min(50.0));
             let fd = (reg_root(x + e, d) - reg_root(x - e, d)) / (2.0 * e);
-            assert!((fd - reg_root_slope(x, d)).abs() < 1e-6 * reg_root_slope(x, d));
+            assert!(
+                (fd - reg_root_slope(x, d)).abs() < 1e-6 * reg_root_slope(x, d),
+                "{x}: {fd} vs {}",
+                reg_root_slope(x, d)
+            );
         }
     }
 

@@ -21,6 +21,33 @@
 //! * Hairer's Fortran codes `dopri5.f` and `rodas.f` (University of Geneva).
 //!
 //! The module knows nothing of the physics of the system it integrates.
+//!
+//! How it decides:
+//!
+//! * Error norm: Hairer's weighted RMS norm, see [`Tolerances`]; a step is
+//!   accepted when it is `<= 1`.
+//! * Step size: PI controller of `dopri5.f`, see `accepted_ratio`; the
+//!   starting step is Hairer's HINIT. The proposal is carried over between
+//!   `advance` calls and never exceeds max(length of the call, proposal at entry).
+//! * Landing: the last step is clipped so that it ends exactly on `t_end`; a
+//!   remainder within 1e-4 of the proposal (or below the time resolution
+//!   1e-14 |t_end|) is merged into the last step. The clipped step does not
+//!   shrink the carried-over proposal.
+//! * DOPRI5 -> RODAS4: the stiffness quotient of `dopri5.f`,
+//!   h ||k7 - k6|| / ||ynew - y6|| (weighted norm), exceeds 3.25 on 5 accepted
+//!   steps (counter cleared by 6 consecutive non-stiff steps), confirmed by one
+//!   Jacobian evaluation (h rho(J) > 2.5, with [`spectral_radius_bound`]); that
+//!   Jacobian serves the first RODAS4 step. An unconfirmed verdict doubles the
+//!   number of verdicts needed next time (up to 320). A fresh integrator
+//!   evaluates the Jacobian once and starts with RODAS4 if h0 rho(J) > 3.25.
+//! * RODAS4 -> DOPRI5: h rho(J) < 2.5 on 5 consecutive accepted steps, where h
+//!   is the next proposal (or the landing step, if shorter) and rho(J) the
+//!   upper bound [`spectral_radius_bound`] of the Jacobian RODAS4 already has.
+//!   The thresholds 3.25 / 2.5 and the step counts give the hysteresis.
+//! * Failure: a non-finite stage rejects the step (h * 0.2); an error is
+//!   returned only when h falls below 1e-14 max(|t|, |t_end|) (`NonFinite` if
+//!   the last rejection was non-finite, else `StepSizeUnderflow`), after five
+//!   consecutive singular iteration matrices, or after `max_steps` attempts.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -167,7 +194,7 @@ const DOPRI5: Dopri5Tableau = Dopri5Tableau {
     e7: -1.0 / 40.0,
 };
 
-/// RODAS4 coefficients: [HW II] Sect. VI.4 (Table 4.? "RODAS"), transcribed
+/// RODAS4 coefficients: the method RODAS of [HW II] Sect. VI.4, transcribed
 /// digit for digit from subroutine `ROCOE`, coefficient set `METH = 1`, of
 /// Hairer's `rodas.f` (the same numbers are in `Rodas4Tableau` of Julia's
 /// OrdinaryDiffEq). The stages, as implemented in `rodas.f` (SLVROD), are
@@ -288,6 +315,8 @@ const RODAS4_CTRL: Controller = Controller {
 const STIFF_HLAMBDA: f64 = 3.25;
 /// Stiff verdicts needed before switching to RODAS4 (15 in `dopri5.f`).
 const STIFF_STEPS: u32 = 5;
+/// Cap of the stiff verdicts needed after failed confirmations (see `run`).
+const STIFF_STEPS_MAX: u32 = 320;
 /// Consecutive non-stiff verdicts that clear the stiff count (6 in `dopri5.f`).
 const STIFF_CLEAR: u32 = 6;
 /// RODAS4 -> DOPRI5 threshold on h * rho(J) (well inside DOPRI5's stability
@@ -533,9 +562,7 @@ fn rodas4_step<const N: usize, S: OdeSystem<N>>(
     let k5 = lu.solve(f + (k1 * c.c51 + k2 * c.c52 + k3 * c.c53 + k4 * c.c54) * ih);
     let u6 = u5 + k5; // embedded (3rd order) solution
     let f = sys.rhs(t1, &u6);
-    let k6 = lu.solve(
-        f + (k1 * c.c61 + k2 * c.c62 + k3 * c.c63 + k4 * c.c64 + k5 * c.c65) * ih,
-    );
+    let k6 = lu.solve(f + (k1 * c.c61 + k2 * c.c62 + k3 * c.c63 + k4 * c.c64 + k5 * c.c65) * ih);
     (u6 + k6, k6)
 }
 
@@ -589,17 +616,13 @@ pub fn fixed_step<const N: usize, S: OdeSystem<N>>(
 /// alpha = 1/(q+1) - 0.75 BETA,  BETA = 0.04,  q = lower order (4 resp. 3),
 /// ```
 ///
-/// with `facmax = 1` right after a rejection. `ln_err_prev` is ln(err_prev)
-/// (0 = no history). Returns (ratio, new ln_err_prev).
+/// with `facmax = 1` right after a rejection. `err_prev` is the floored error
+/// of the previous accepted step (1 = no history).
 #[inline]
-fn accepted_ratio(ctrl: &Controller, err: f64, ln_err_prev: f64, after_reject: bool) -> (f64, f64) {
-    let ln_err = err.max(1e-12).ln();
-    let fac = SAFE * (BETA * ln_err_prev - ctrl.alpha * ln_err).exp();
+fn accepted_ratio(ctrl: &Controller, err: f64, err_prev: f64, after_reject: bool) -> f64 {
+    let fac = SAFE * (BETA * err_prev.ln() - ctrl.alpha * err.max(1e-12).ln()).exp();
     let facmax = if after_reject { 1.0 } else { ctrl.facmax };
-    (
-        fac.clamp(FACMIN, facmax),
-        ln_err.max(ERR_PREV_FLOOR.ln()),
-    )
+    fac.clamp(FACMIN, facmax)
 }
 
 /// Step-size ratio after a REJECTED step: the same formula without the PI term
@@ -627,8 +650,8 @@ pub struct Integrator<const N: usize> {
     method: Method,
     /// Step-size proposal (magnitude); 0 = fresh start.
     h: f64,
-    /// ln of the last accepted error (PI controller memory); 0 = none.
-    ln_err_prev: f64,
+    /// Floored error of the last accepted step (PI controller memory); 1 = none.
+    err_prev: f64,
     fsal_valid: bool,
     fsal_t: f64,
     fsal_y: SVector<f64, N>,
@@ -636,6 +659,9 @@ pub struct Integrator<const N: usize> {
     /// DOPRI5 stiffness detection counters (`IASTI`, `NONSTI` of `dopri5.f`).
     stiff_hits: u32,
     nonstiff_hits: u32,
+    /// Stiff verdicts currently needed to switch (doubles after a verdict was
+    /// not confirmed by the Jacobian).
+    stiff_steps_needed: u32,
     /// Consecutive RODAS4 steps that looked non-stiff.
     rodas_nonstiff_hits: u32,
     nonstiff_switches: u64,
@@ -651,13 +677,14 @@ impl<const N: usize> Integrator<N> {
             forced: None,
             method: Method::DormandPrince54,
             h: 0.0,
-            ln_err_prev: 0.0,
+            err_prev: 1.0,
             fsal_valid: false,
             fsal_t: 0.0,
             fsal_y: SVector::zeros(),
             fsal_f: SVector::zeros(),
             stiff_hits: 0,
             nonstiff_hits: 0,
+            stiff_steps_needed: STIFF_STEPS,
             rodas_nonstiff_hits: 0,
             nonstiff_switches: 0,
             stats: Stats::default(),
@@ -668,7 +695,7 @@ impl<const N: usize> Integrator<N> {
     /// controller memory, keeps the step-size proposal.
     pub fn set_tolerances(&mut self, tol: Tolerances<N>) {
         self.tol = tol;
-        self.ln_err_prev = 0.0;
+        self.err_prev = 1.0;
     }
 
     pub fn tolerances(&self) -> Tolerances<N> {
@@ -685,7 +712,7 @@ impl<const N: usize> Integrator<N> {
     /// fresh start.
     pub fn invalidate_cache(&mut self) {
         self.fsal_valid = false;
-        self.ln_err_prev = 0.0;
+        self.err_prev = 1.0;
     }
 
     /// Forget everything except tolerances (fresh start). The configuration set
@@ -725,7 +752,7 @@ impl<const N: usize> Integrator<N> {
         if let Some(m) = method {
             if m != self.method {
                 self.method = m;
-                self.ln_err_prev = 0.0;
+                self.err_prev = 1.0;
             }
         }
     }
@@ -772,7 +799,7 @@ impl<const N: usize> Integrator<N> {
         self.stiff_hits = 0;
         self.nonstiff_hits = 0;
         self.rodas_nonstiff_hits = 0;
-        self.ln_err_prev = 0.0;
+        self.err_prev = 1.0;
     }
 
     fn switch_to_nonstiff(&mut self) {
@@ -781,7 +808,7 @@ impl<const N: usize> Integrator<N> {
         self.stiff_hits = 0;
         self.nonstiff_hits = 0;
         self.rodas_nonstiff_hits = 0;
-        self.ln_err_prev = 0.0;
+        self.err_prev = 1.0;
     }
 
     /// Starting step size, [HNW I] II.4 "Starting Step Size" (subroutine HINIT
@@ -870,7 +897,7 @@ impl<const N: usize> Integrator<N> {
             // Fresh start.
             let h0 = self.initial_step(sys, t, &y, &f0, span, dir);
             self.h = h0;
-            self.ln_err_prev = 0.0;
+            self.err_prev = 1.0;
             if self.forced.is_none() {
                 self.method = Method::DormandPrince54;
                 let (j, ft) = sys.jacobian(t, &y);
@@ -1008,21 +1035,45 @@ impl<const N: usize> Integrator<N> {
 
             if accepted {
                 self.stats.accepted_steps += 1;
-                let (fac, ln_err) = accepted_ratio(ctrl, err, self.ln_err_prev, after_reject);
-                self.ln_err_prev = ln_err;
-                let mut h_next = h * fac;
-                if last {
-                    // The shortened landing step must not shrink the proposal.
-                    h_next = h_next.max(h_prop);
+                if last && h_prop >= hmax {
+                    // Landing with the proposal at its cap: whatever the ratio, the
+                    // next proposal is the cap, so the controller's logarithms are
+                    // skipped (the common case of one step per short call).
+                    self.h = hmax;
+                } else {
+                    let fac = accepted_ratio(ctrl, err, self.err_prev, after_reject);
+                    let mut h_next = h * fac;
+                    if last {
+                        // The shortened landing step must not shrink the proposal.
+                        h_next = h_next.max(h_prop);
+                    }
+                    self.h = h_next.min(hmax);
                 }
-                self.h = h_next.min(hmax);
+                self.err_prev = err.max(ERR_PREV_FLOOR);
                 after_reject = false;
                 t = t_new;
+                // Any Jacobian held so far belongs to the previous point.
+                jac = None;
                 if self.forced.is_none() {
                     match self.method {
                         Method::DormandPrince54 => {
-                            if self.stiff_hits >= STIFF_STEPS {
-                                self.switch_to_stiff();
+                            if self.stiff_hits >= self.stiff_steps_needed {
+                                // Confirm with the Jacobian at the new point: the
+                                // quotient of dopri5.f can exceed h*rho(J) for a
+                                // strongly non-normal J, where DOPRI5 is stable.
+                                // The Jacobian is reused by the first RODAS4 step.
+                                let (j, ft) = sys.jacobian(t, &y);
+                                self.stats.jacobian_evals += 1;
+                                let rho = spectral_radius_bound(&j, &self.tol, &y);
+                                if all_finite(&j) && all_finite(&ft) && h * rho > NONSTIFF_HRHO {
+                                    self.switch_to_stiff();
+                                    self.stiff_steps_needed = STIFF_STEPS;
+                                    jac = Some((j, ft));
+                                } else {
+                                    self.stiff_hits = 0;
+                                    self.stiff_steps_needed =
+                                        (2 * self.stiff_steps_needed).min(STIFF_STEPS_MAX);
+                                }
                             }
                         }
                         Method::Rodas4 => {
@@ -1246,8 +1297,16 @@ mod tests {
     }
 
     /// Reference values, [HW II] IV.1 / Hairer's test set; cross-checked below.
-    const ROBERTSON_40: [f64; 3] = [0.7158270687193941, 9.185534764557338e-6, 0.2841637457458413];
-    const ROBERTSON_1E5: [f64; 3] = [0.01786592114210887, 7.274751468440222e-8, 0.9821340061103758];
+    const ROBERTSON_40: [f64; 3] = [
+        0.715_827_068_719_394,
+        9.185534764557338e-6,
+        0.2841637457458413,
+    ];
+    const ROBERTSON_1E5: [f64; 3] = [
+        0.01786592114210887,
+        7.274751468440222e-8,
+        0.9821340061103758,
+    ];
 
     fn robertson_tol(rtol: f64) -> Tolerances<3> {
         Tolerances {
@@ -1319,38 +1378,121 @@ mod tests {
     // 1. Order of convergence with fixed steps
     // ------------------------------------------------------------------
 
-    fn fixed_step_error(method: Method, h: f64, t_end: f64) -> f64 {
-        let n = (t_end / h).round() as usize;
-        let mut y = Smooth::exact(0.0);
-        for k in 0..n {
-            y = fixed_step(method, &Smooth, k as f64 * h, &y, h).unwrap();
-        }
-        (y - Smooth::exact(n as f64 * h)).amax()
+    /// Kepler problem ([HNW I] II.10), eccentricity e, period 2 pi;
+    /// y = (q1, q2, p1, p2), exact solution from Kepler's equation.
+    struct Kepler {
+        e: f64,
     }
 
-    fn observed_orders(method: Method, h: f64) -> (f64, f64, [f64; 3]) {
+    impl Kepler {
+        fn exact(&self, t: f64) -> V4 {
+            let e = self.e;
+            let mut ea = t; // eccentric anomaly: ea - e sin(ea) = t
+            for _ in 0..50 {
+                ea -= (ea - e * ea.sin() - t) / (1.0 - e * ea.cos());
+            }
+            let (s, c) = ea.sin_cos();
+            let den = 1.0 - e * c;
+            let b = (1.0 - e * e).sqrt();
+            V4::new(c - e, b * s, -s / den, b * c / den)
+        }
+    }
+
+    impl OdeSystem<4> for Kepler {
+        fn rhs(&self, _t: f64, y: &V4) -> V4 {
+            let r2 = y[0] * y[0] + y[1] * y[1];
+            let r3 = r2 * r2.sqrt();
+            V4::new(y[2], y[3], -y[0] / r3, -y[1] / r3)
+        }
+        fn jacobian(&self, _t: f64, y: &V4) -> (M4, V4) {
+            let (x, z) = (y[0], y[1]);
+            let r2 = x * x + z * z;
+            let r3 = r2 * r2.sqrt();
+            let r5 = r3 * r2;
+            #[rustfmt::skip]
+            let j = M4::new(
+                0.0, 0.0, 1.0, 0.0,
+                0.0, 0.0, 0.0, 1.0,
+                -1.0 / r3 + 3.0 * x * x / r5, 3.0 * x * z / r5, 0.0, 0.0,
+                3.0 * x * z / r5, -1.0 / r3 + 3.0 * z * z / r5, 0.0, 0.0,
+            );
+            (j, V4::zeros())
+        }
+    }
+
+    /// Max-norm global error at t_end after n fixed steps.
+    fn fixed_step_error<S: OdeSystem<4>>(
+        method: Method,
+        sys: &S,
+        exact: &dyn Fn(f64) -> V4,
+        t_end: f64,
+        n: usize,
+    ) -> f64 {
+        let h = t_end / n as f64;
+        let mut y = exact(0.0);
+        for k in 0..n {
+            y = fixed_step(method, sys, k as f64 * h, &y, h).unwrap();
+        }
+        (y - exact(t_end)).amax()
+    }
+
+    /// Observed orders log2(e(h)/e(h/2)), log2(e(h/2)/e(h/4)) with h = t_end/n.
+    fn observed_orders<S: OdeSystem<4>>(
+        method: Method,
+        sys: &S,
+        exact: &dyn Fn(f64) -> V4,
+        t_end: f64,
+        n: usize,
+    ) -> (f64, f64, [f64; 3]) {
         let e = [
-            fixed_step_error(method, h, 2.0),
-            fixed_step_error(method, h / 2.0, 2.0),
-            fixed_step_error(method, h / 4.0, 2.0),
+            fixed_step_error(method, sys, exact, t_end, n),
+            fixed_step_error(method, sys, exact, t_end, 2 * n),
+            fixed_step_error(method, sys, exact, t_end, 4 * n),
         ];
         ((e[0] / e[1]).log2(), (e[1] / e[2]).log2(), e)
     }
 
+    // The observed order is measured where the error expansion is in its
+    // asymptotic range well above roundoff: DOPRI5's principal error
+    // coefficients are deliberately small, so on many problems its global
+    // error looks like order 6-7 until it reaches ~1e-13; the Kepler orbit with
+    // e = 0.5 reaches order 5 at errors of 1e-7 .. 1e-10. RODAS4 is measured on
+    // the non-autonomous problem `Smooth`, which exercises the df/dt terms.
+
     #[test]
     fn dopri5_has_order_5() {
-        let (p1, p2, e) = observed_orders(Method::DormandPrince54, 0.2);
-        println!("DOPRI5 errors {e:?}, observed orders {p1:.3} {p2:.3}");
+        let k = Kepler { e: 0.5 };
+        let t_end = 2.0 * std::f64::consts::PI;
+        let (p1, p2, e) = observed_orders(Method::DormandPrince54, &k, &|t| k.exact(t), t_end, 128);
+        println!("DOPRI5 Kepler e=0.5, h=2pi/128,/256,/512: errors {e:?}, orders {p1:.3} {p2:.3}");
         assert!((p1 - 5.0).abs() <= 0.3, "{p1}");
         assert!((p2 - 5.0).abs() <= 0.3, "{p2}");
     }
 
     #[test]
     fn rodas4_has_order_4() {
-        let (p1, p2, e) = observed_orders(Method::Rodas4, 0.1);
-        println!("RODAS4 errors {e:?}, observed orders {p1:.3} {p2:.3}");
+        let (p1, p2, e) = observed_orders(Method::Rodas4, &Smooth, &Smooth::exact, 5.0, 50);
+        println!("RODAS4 Smooth T=5, h=0.1,0.05,0.025: errors {e:?}, orders {p1:.3} {p2:.3}");
         assert!((p1 - 4.0).abs() <= 0.3, "{p1}");
         assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
+    }
+
+    #[test]
+    fn wrong_df_dt_breaks_rodas4_order() {
+        // The order test can fail: dropping df/dt in the non-autonomous
+        // problem reduces RODAS4 to order 1 (the d_i terms are first order).
+        struct NoDfDt;
+        impl OdeSystem<4> for NoDfDt {
+            fn rhs(&self, t: f64, y: &V4) -> V4 {
+                Smooth.rhs(t, y)
+            }
+            fn jacobian(&self, t: f64, y: &V4) -> (M4, V4) {
+                (Smooth.jacobian(t, y).0, V4::zeros())
+            }
+        }
+        let (p1, p2, e) = observed_orders(Method::Rodas4, &NoDfDt, &Smooth::exact, 5.0, 50);
+        println!("RODAS4 without df/dt: errors {e:?}, orders {p1:.3} {p2:.3}");
+        assert!(p1 < 3.0 && p2 < 3.0);
     }
 
     // ------------------------------------------------------------------
@@ -1402,7 +1544,10 @@ mod tests {
             worst = worst.max(rel_err(&y, &prob.exact(t_end, &y0)));
         }
         let st = integ.stats();
-        println!("linear stiff: max rel err {worst:e}, {st:?}, method {:?}", integ.method());
+        println!(
+            "linear stiff: max rel err {worst:e}, {st:?}, method {:?}",
+            integ.method()
+        );
         assert!(worst < 1e-4, "{worst}");
         assert!(integ.method() == Method::Rodas4 || st.stiff_switches >= 1);
         assert_eq!(integ.method(), Method::Rodas4);
@@ -1414,7 +1559,11 @@ mod tests {
     // 4. Robertson
     // ------------------------------------------------------------------
 
-    fn robertson_run(tol: Tolerances<3>, forced: Option<Method>, t_end: f64) -> (Vector3<f64>, Integrator<3>) {
+    fn robertson_run(
+        tol: Tolerances<3>,
+        forced: Option<Method>,
+        t_end: f64,
+    ) -> (Vector3<f64>, Integrator<3>) {
         let mut integ = Integrator::new(tol);
         integ.force_method(forced);
         let mut y = Vector3::new(1.0, 0.0, 0.0);
@@ -1437,14 +1586,23 @@ mod tests {
         let (yd, id) = robertson_run(robertson_tol(1e-11), Some(Method::DormandPrince54), 40.0);
         let er = robertson_rel(&yr, &ROBERTSON_40);
         let ed = robertson_rel(&yd, &ROBERTSON_40);
-        println!("Robertson t=40 tight: rodas {yr:?} rel {er:?} ({:?})", ir.stats());
-        println!("Robertson t=40 tight: dopri {yd:?} rel {ed:?} ({:?})", id.stats());
+        println!(
+            "Robertson t=40 tight: rodas {yr:?} rel {er:?} ({:?})",
+            ir.stats()
+        );
+        println!(
+            "Robertson t=40 tight: dopri {yd:?} rel {ed:?} ({:?})",
+            id.stats()
+        );
         for e in er.iter().chain(ed.iter()) {
             assert!(*e < 1e-8, "{e}");
         }
         let (y5, i5) = robertson_run(robertson_tol(1e-11), Some(Method::Rodas4), 1e5);
         let e5 = robertson_rel(&y5, &ROBERTSON_1E5);
-        println!("Robertson t=1e5 tight: rodas {y5:?} rel {e5:?} ({:?})", i5.stats());
+        println!(
+            "Robertson t=1e5 tight: rodas {y5:?} rel {e5:?} ({:?})",
+            i5.stats()
+        );
         for e in e5 {
             assert!(e < 1e-7, "{e}");
         }
@@ -1516,7 +1674,11 @@ mod tests {
         }
         let ex = Smooth::exact(1.0);
         let (ea, eb, d) = ((ya - ex).amax(), (yb - ex).amax(), (ya - yb).amax());
-        println!("0->1: one call err {ea:e} ({:?}); 1000 calls err {eb:e} ({:?}); diff {d:e}", a.stats(), b.stats());
+        println!(
+            "0->1: one call err {ea:e} ({:?}); 1000 calls err {eb:e} ({:?}); diff {d:e}",
+            a.stats(),
+            b.stats()
+        );
         assert!(ea < 1e-8 && eb < 1e-8 && d < 1e-8);
         // 1000 calls with FSAL: about 6 rhs evaluations per step, no more
         // steps than calls + a few.
@@ -1565,7 +1727,9 @@ mod tests {
         // A state changed by the caller is detected too.
         let s1 = integ.stats();
         y[0] += 1e-3;
-        integ.advance(&Smooth, 0.1 + 0.5 * h, &mut y, 0.1 + h).unwrap();
+        integ
+            .advance(&Smooth, 0.1 + 0.5 * h, &mut y, 0.1 + h)
+            .unwrap();
         assert_eq!(integ.stats().rhs_evals - s1.rhs_evals, 7);
         // reset: fresh start, tolerances kept.
         integ.reset();
@@ -1768,7 +1932,9 @@ mod tests {
         for k in 0..2000 {
             let (t, t_end) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
             auto.advance(&FadingStiffness, t, &mut y, t_end).unwrap();
-            reference.advance(&FadingStiffness, t, &mut yr, t_end).unwrap();
+            reference
+                .advance(&FadingStiffness, t, &mut yr, t_end)
+                .unwrap();
             worst = worst.max((y - yr).amax());
             saw_rodas |= auto.method() == Method::Rodas4;
         }
@@ -1782,6 +1948,102 @@ mod tests {
         assert!(auto.stats().stiff_switches <= 2);
         assert!(auto.nonstiff_switches() >= 1 && auto.nonstiff_switches() <= 2);
         assert!(worst < 1e-5, "{worst}");
+    }
+
+    /// y' = J (y - g(t)) + g'(t) with the strongly non-normal
+    /// J = [[-a, b], [0, -a]], a = 10, b = 3e4: rho(J) = 10, but ||J|| = 3e4,
+    /// not stiff at the communication step. Exact solution
+    /// y = g(t) + exp(J t) (y(0) - g(0)).
+    struct NonNormal;
+
+    impl NonNormal {
+        const A: f64 = 10.0;
+        const B: f64 = 3e4;
+        fn g(t: f64) -> SVector<f64, 2> {
+            SVector::<f64, 2>::new((5.0 * t).sin(), (3.0 * t).cos())
+        }
+        fn exact(t: f64, y0: &SVector<f64, 2>) -> SVector<f64, 2> {
+            let d = y0 - Self::g(0.0);
+            let e = (-Self::A * t).exp();
+            Self::g(t) + SVector::<f64, 2>::new(e * (d[0] + Self::B * t * d[1]), e * d[1])
+        }
+    }
+
+    impl OdeSystem<2> for NonNormal {
+        fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+            let j = self.jacobian(t, y).0;
+            let dg = SVector::<f64, 2>::new(5.0 * (5.0 * t).cos(), -3.0 * (3.0 * t).sin());
+            j * (y - Self::g(t)) + dg
+        }
+        fn jacobian(&self, t: f64, _y: &SVector<f64, 2>) -> (SMatrix<f64, 2, 2>, SVector<f64, 2>) {
+            let j = SMatrix::<f64, 2, 2>::new(-Self::A, Self::B, 0.0, -Self::A);
+            let dg = SVector::<f64, 2>::new(5.0 * (5.0 * t).cos(), -3.0 * (3.0 * t).sin());
+            let d2g = SVector::<f64, 2>::new(-25.0 * (5.0 * t).sin(), -9.0 * (3.0 * t).cos());
+            (j, d2g - j * dg)
+        }
+    }
+
+    #[test]
+    fn non_normal_jacobian_does_not_flip_flop() {
+        let tol = Tolerances {
+            rtol: 1e-8,
+            atol: SVector::<f64, 2>::repeat(1e-10),
+        };
+        let mut integ = Integrator::new(tol);
+        let y0 = SVector::<f64, 2>::new(0.5, 1.0);
+        let mut y = y0;
+        let mut worst = 0.0f64;
+        for k in 0..1000 {
+            let (t, t_end) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
+            integ.advance(&NonNormal, t, &mut y, t_end).unwrap();
+            let ex = NonNormal::exact(t_end, &y0);
+            worst = worst.max((y - ex).amax() / ex.amax().max(1.0));
+        }
+        let st = integ.stats();
+        println!(
+            "non-normal: worst rel err {worst:e}, {st:?}, back-switches {}",
+            integ.nonstiff_switches()
+        );
+        assert!(worst < 1e-6, "{worst}");
+        assert!(st.stiff_switches + integ.nonstiff_switches() <= 2);
+        assert!(st.jacobian_evals <= 20, "{}", st.jacobian_evals);
+    }
+
+    /// Stiff right-hand side (lambda = -1e6) with a supplied Jacobian that
+    /// claims the opposite (zero): exercises the confirmation of the DOPRI5
+    /// stiffness verdict by the Jacobian and its back-off.
+    struct LyingJacobian;
+
+    impl OdeSystem<2> for LyingJacobian {
+        fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+            SVector::<f64, 2>::new(-1e6 * (y[0] - t.cos()), -y[1])
+        }
+        fn jacobian(&self, _t: f64, _y: &SVector<f64, 2>) -> (SMatrix<f64, 2, 2>, SVector<f64, 2>) {
+            (SMatrix::<f64, 2, 2>::zeros(), SVector::<f64, 2>::zeros())
+        }
+    }
+
+    #[test]
+    fn unconfirmed_stiffness_verdicts_back_off() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: SVector::<f64, 2>::repeat(1e-9),
+        };
+        let mut integ = Integrator::new(tol);
+        let mut y = SVector::<f64, 2>::new(1.0, 1.0);
+        integ.advance(&LyingJacobian, 0.0, &mut y, 0.05).unwrap();
+        let st = integ.stats();
+        println!(
+            "lying Jacobian: {st:?}, needed {}",
+            integ.stiff_steps_needed
+        );
+        assert_eq!(integ.method(), Method::DormandPrince54);
+        assert_eq!(st.stiff_switches, 0);
+        // The verdict fired (confirmations were attempted) and backed off.
+        assert!(st.jacobian_evals >= 3);
+        assert_eq!(integ.stiff_steps_needed, STIFF_STEPS_MAX);
+        assert!(st.jacobian_evals < 10 + st.accepted_steps / STIFF_STEPS_MAX as u64);
+        assert!((y[0] - 0.05f64.cos()).abs() < 1e-5);
     }
 
     /// Production-like timing (run with --ignored --nocapture in release).
@@ -1804,56 +2066,5 @@ mod tests {
             best = best.min(ns);
         }
         println!("advance(): {best:.1} ns per call (best of 20 runs of 20000 calls)");
-    }
-}
-
-
-#[cfg(test)]
-mod scratch {
-    use super::*;
-    use nalgebra::{Matrix4, Vector4};
-    type V4 = Vector4<f64>;
-    type M4 = Matrix4<f64>;
-    /// y0 = 1/(1+t^2): y0' = -2 t y0^2; y1 = 1/(2 - sin t): y1' = y1^2 cos t;
-    /// (y2, y3) = (cos(t^2/2), sin(t^2/2)) driven nonlinearly:  y2' = -t y3 (y2^2+y3^2), y3' = t y2 (y2^2+y3^2)
-    struct P;
-    impl P {
-        fn exact(t: f64) -> V4 {
-            V4::new(1.0 / (1.0 + t * t), 1.0 / (2.0 - t.sin()), (0.5 * t * t).cos(), (0.5 * t * t).sin())
-        }
-    }
-    impl OdeSystem<4> for P {
-        fn rhs(&self, t: f64, y: &V4) -> V4 {
-            let r = y[2] * y[2] + y[3] * y[3];
-            V4::new(-2.0 * t * y[0] * y[0], y[1] * y[1] * t.cos(), -t * y[3] * r, t * y[2] * r)
-        }
-        fn jacobian(&self, t: f64, y: &V4) -> (M4, V4) {
-            let r = y[2] * y[2] + y[3] * y[3];
-            let j = M4::new(
-                -4.0 * t * y[0], 0.0, 0.0, 0.0,
-                0.0, 2.0 * y[1] * t.cos(), 0.0, 0.0,
-                0.0, 0.0, -2.0 * t * y[3] * y[2], -t * r - 2.0 * t * y[3] * y[3],
-                0.0, 0.0, t * r + 2.0 * t * y[2] * y[2], 2.0 * t * y[2] * y[3],
-            );
-            (j, V4::new(-2.0 * y[0] * y[0], -y[1] * y[1] * t.sin(), -y[3] * r, y[2] * r))
-        }
-    }
-    #[test]
-    fn scan() {
-        for tend in [2.0, 3.0] {
-        for m in [Method::DormandPrince54, Method::Rodas4] {
-            let mut prev: Option<(V4, f64)> = None;
-            for k in 0..8 {
-                let h = 0.4 / 2f64.powi(k);
-                let n = (tend / h).round() as usize;
-                let mut y = P::exact(0.0);
-                for i in 0..n { y = fixed_step(m, &P, i as f64 * h, &y, h).unwrap(); }
-                let e = (y - P::exact(tend)).abs();
-                let em = e.amax();
-                if let Some((p, pm)) = prev { println!("T={tend} {m:?} h={h} max={em:.3e} ord_max={:.3} orders={:?}", (pm/em).log2(), p.component_div(&e).map(|x| (x.log2()*100.0).round()/100.0).as_slice()); }
-                prev = Some((e, em));
-            }
-        }
-        }
     }
 }

@@ -326,7 +326,7 @@ pub static VARIABLES: &[Variable] = &[
     real("A_a", Tunable, Some(&AREA), 1.5e-6, Range::NonNegative, "Throttle area", |s, _| s.params.A_a, |s, v| s.params.A_a = v),
     real("C_v", Fixed, None, 0.75, Range::NonNegative, "Valve-edge flow coefficient", |s, _| s.params.C_v, |s, v| s.params.C_v = v),
     // Model options.
-    real("p_reg", Fixed, Some(&PASCAL), 100.0, Range::Positive, "Regularisation pressure of the orifice square roots, regRoot(dp, p_reg)", |s, _| s.params.p_reg, |s, v| s.params.p_reg = v),
+    real("p_reg", Fixed, Some(&PASCAL), 100.0, Range::Positive, "Half-width of the pressure band around zero in which the orifice square roots are replaced by a C1 cubic", |s, _| s.params.p_reg, |s, v| s.params.p_reg = v),
     boolean("relative_opening", false, "Orifice opening relative to the vibrating body, X - w cos(alpha), instead of the paper's absolute X", |s| s.params.relative_opening, |s, v| s.params.relative_opening = v),
     // Built-in excitation.
     real("w0", Tunable, Some(&METRE), 0.0, Range::Any, "Amplitude of the built-in vibration w0 sin(2 pi f_w t), added to w (0 = off)", |s, _| s.w0, |s, v| s.w0 = v),
@@ -501,7 +501,10 @@ mod tests {
                 Q_p: 1.2e-4
             }
         );
-        assert_eq!((s.w0, s.f_w, s.z, s.n_p, s.ripple_delta), (0.0, 0.0, 10, 1450.0, 0.0));
+        assert_eq!(
+            (s.w0, s.f_w, s.z, s.n_p, s.ripple_delta),
+            (0.0, 0.0, 10, 1450.0, 0.0)
+        );
         assert!(s.steady_start);
         assert!(s.X_start > 0.0 && s.p1_start > 0.0 && s.p2_start > 0.0);
     }

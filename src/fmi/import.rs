@@ -103,7 +103,9 @@ impl Library {
         let handle = unsafe { libc::dlopen(c_path.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
         if handle.is_null() {
             // SAFETY: dlerror returns NULL or a NUL-terminated message.
-            let why = unsafe { c_str(libc::dlerror()) }.unwrap_or("unknown error").to_owned();
+            let why = unsafe { c_str(libc::dlerror()) }
+                .unwrap_or("unknown error")
+                .to_owned();
             return Err(format!("cannot load {}: {why}", path.display()));
         }
         // SAFETY: handle is live; the library is an FMI 2.0 binary.
@@ -184,7 +186,14 @@ pub fn callbacks(log: &Mutex<Vec<Message>>) -> fmi2CallbackFunctions {
     // SAFETY: see `collect`: the FMU passes its message as the one "%s" argument.
     let logger = unsafe {
         std::mem::transmute::<
-            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, fmi2String),
+            unsafe extern "C" fn(
+                fmi2ComponentEnvironment,
+                fmi2String,
+                fmi2Status,
+                fmi2String,
+                fmi2String,
+                fmi2String,
+            ),
             fmi2CallbackLogger,
         >(collect)
     };
@@ -256,10 +265,18 @@ impl<'a> Slave<'a> {
 
     /// Take the messages logged so far.
     pub fn take_messages(&self) -> Vec<Message> {
-        self.log.lock().map(|mut m| std::mem::take(&mut *m)).unwrap_or_default()
+        self.log
+            .lock()
+            .map(|mut m| std::mem::take(&mut *m))
+            .unwrap_or_default()
     }
 
-    pub fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> fmi2Status {
+    pub fn setup_experiment(
+        &self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> fmi2Status {
         // SAFETY: self.c is a live instance.
         unsafe {
             (self.lib.fns.fmi2SetupExperiment)(
@@ -333,7 +350,9 @@ impl<'a> Slave<'a> {
     pub fn get_integer(&self, vrs: &[u32], values: &mut [i32]) -> fmi2Status {
         assert_eq!(vrs.len(), values.len());
         // SAFETY: both arrays have vrs.len() elements.
-        unsafe { (self.lib.fns.fmi2GetInteger)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }
+        unsafe {
+            (self.lib.fns.fmi2GetInteger)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        }
     }
 
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> fmi2Status {
@@ -347,7 +366,9 @@ impl<'a> Slave<'a> {
         assert_eq!(vrs.len(), values.len());
         let mut flags = vec![0; vrs.len()];
         // SAFETY: both arrays have vrs.len() elements.
-        let s = unsafe { (self.lib.fns.fmi2GetBoolean)(self.c, vrs.as_ptr(), vrs.len(), flags.as_mut_ptr()) };
+        let s = unsafe {
+            (self.lib.fns.fmi2GetBoolean)(self.c, vrs.as_ptr(), vrs.len(), flags.as_mut_ptr())
+        };
         for (v, f) in values.iter_mut().zip(flags) {
             *v = f != fmi2False;
         }
@@ -355,10 +376,15 @@ impl<'a> Slave<'a> {
     }
 
     pub fn set_debug_logging(&self, on: bool, categories: &[&str]) -> fmi2Status {
-        let owned: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap_or_default()).collect();
+        let owned: Vec<CString> = categories
+            .iter()
+            .map(|c| CString::new(*c).unwrap_or_default())
+            .collect();
         let ptrs: Vec<fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
         // SAFETY: ptrs holds categories.len() NUL-terminated strings that outlive the call.
-        unsafe { (self.lib.fns.fmi2SetDebugLogging)(self.c, on as fmi2Boolean, ptrs.len(), ptrs.as_ptr()) }
+        unsafe {
+            (self.lib.fns.fmi2SetDebugLogging)(self.c, on as fmi2Boolean, ptrs.len(), ptrs.as_ptr())
+        }
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.

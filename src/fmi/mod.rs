@@ -210,7 +210,8 @@ pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
             i += 1;
         }
     }
-    let s = String::from_utf8(decoded).map_err(|_| format!("\"{uri}\" is not UTF-8 once decoded"))?;
+    let s =
+        String::from_utf8(decoded).map_err(|_| format!("\"{uri}\" is not UTF-8 once decoded"))?;
     Ok(PathBuf::from(s))
 }
 
@@ -223,7 +224,11 @@ unsafe fn c_str<'a>(s: fmi2String) -> Option<&'a str> {
         None
     } else {
         // SAFETY: non-NULL and NUL-terminated by the FMI contract.
-        Some(unsafe { CStr::from_ptr(s) }.to_str().unwrap_or("<not UTF-8>"))
+        Some(
+            unsafe { CStr::from_ptr(s) }
+                .to_str()
+                .unwrap_or("<not UTF-8>"),
+        )
     }
 }
 
@@ -298,11 +303,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 c_str(fmuResourceLocation),
             )
         };
-        let reporter = sink(
-            logger,
-            callbacks.componentEnvironment,
-            name.unwrap_or(""),
-        );
+        let reporter = sink(logger, callbacks.componentEnvironment, name.unwrap_or(""));
         let refuse = |why: String| {
             reporter(
                 Status::Error,
@@ -381,9 +382,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
             // SAFETY: NULL or NUL-terminated, by the FMI contract.
             match unsafe { c_str(*s) } {
                 Some(s) => names.push(s),
-                None => {
-                    return Err(i.fail(Status::Error, &format!("categories[{k}] is NULL")))
-                }
+                None => return Err(i.fail(Status::Error, &format!("categories[{k}] is NULL"))),
             }
         }
         i.set_debug_logging(loggingOn != fmi2False, &names)
@@ -465,7 +464,8 @@ pub unsafe extern "C" fn fmi2GetReal(
 ) -> fmi2Status {
     guard(c, "fmi2GetReal", allowed::GET, |i| {
         // SAFETY: the importer passes nvr elements in each array.
-        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        let (vrs, values) =
+            unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
         i.get_real(vrs, values)
     })
 }
@@ -481,7 +481,8 @@ pub unsafe extern "C" fn fmi2GetInteger(
 ) -> fmi2Status {
     guard(c, "fmi2GetInteger", allowed::GET, |i| {
         // SAFETY: the importer passes nvr elements in each array.
-        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        let (vrs, values) =
+            unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
         i.get_integer(vrs, values)
     })
 }
@@ -497,7 +498,8 @@ pub unsafe extern "C" fn fmi2GetBoolean(
 ) -> fmi2Status {
     guard(c, "fmi2GetBoolean", allowed::GET, |i| {
         // SAFETY: the importer passes nvr elements in each array.
-        let (vrs, values) = unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
+        let (vrs, values) =
+            unsafe { (slice(i, vr, nvr, "vr")?, slice_mut(i, value, nvr, "value")?) };
         let mut flags = vec![false; nvr];
         let status = i.get_boolean(vrs, &mut flags)?;
         for (v, f) in values.iter_mut().zip(flags) {
@@ -605,7 +607,10 @@ fn unsupported(i: &mut Instance, flag: &str) -> Outcome {
 /// # Safety
 /// `c` is NULL or a live instance.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, _state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    _state: *mut fmi2FMUstate,
+) -> fmi2Status {
     guard(c, "fmi2GetFMUstate", allowed::FMU_STATE, |i| {
         unsupported(i, "canGetAndSetFMUstate")
     })
@@ -623,7 +628,10 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _state: fmi2FMUstate)
 /// # Safety
 /// `c` is NULL or a live instance.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    _state: *mut fmi2FMUstate,
+) -> fmi2Status {
     guard(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |i| {
         unsupported(i, "canGetAndSetFMUstate")
     })
@@ -747,7 +755,9 @@ pub unsafe extern "C" fn fmi2DoStep(
 /// `c` is NULL or a live instance.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2CancelStep", allowed::CANCEL_STEP, |_| Ok(Status::Ok))
+    guard(c, "fmi2CancelStep", allowed::CANCEL_STEP, |_| {
+        Ok(Status::Ok)
+    })
 }
 
 fn no_such_status(i: &Instance, kind: fmi2StatusKind) -> Outcome {
@@ -849,7 +859,11 @@ mod tests {
             "file:/tmp/a%20b/resources",
             "file://localhost/tmp/a%20b/resources",
         ] {
-            assert_eq!(resource_path(uri).unwrap(), PathBuf::from("/tmp/a b/resources"), "{uri}");
+            assert_eq!(
+                resource_path(uri).unwrap(),
+                PathBuf::from("/tmp/a b/resources"),
+                "{uri}"
+            );
         }
         for bad in [
             "http://x/y",

@@ -12,9 +12,9 @@ and Q_p (pump flow).
     o    = max(0, X - w cos(alpha) - x_p)       relative form
     A_x  = 4 (1/2) s_s o^2 / x_m
     F_d  = (0.72 / sqrt(zeta)) A_x (p1 - p2)
-    Q_v  = C_v A_x sqrt(2/rho) regRoot(p1 - p2, p_reg)
-    Q_t  = C_q1 A_a sqrt(2/rho) regRoot(p2, p_reg)
-    regRoot(x, d) = x / (x^2 + d^2)^(1/4)
+    Q_v  = C_v A_x sqrt(2/rho) root(p1 - p2, p_reg)
+    Q_t  = C_q1 A_a sqrt(2/rho) root(p2, p_reg)
+    root(x, d) = sign(x) sqrt(|x|) for |x| >= d, else sqrt(d) r (5 - r^2)/4, r = x/d
 
     m X'      = m V' = F_M - b (V - w_dot cos(alpha)) - F_d - c (X - w cos(alpha))
     c_k1 p1'  = Q_p - Q_v - a_p1 p1
@@ -63,7 +63,7 @@ TABLE2 = {
     "C_q1": 0.6,  # -, throttle flow coefficient
     "A_a": 1.5e-6,  # m^2, throttle area
     "C_v": 0.75,  # -, valve-edge flow coefficient
-    "p_reg": 100.0,  # Pa, regRoot regularisation pressure
+    "p_reg": 100.0,  # Pa, half-width of the cubic band of the orifice roots
     # built-in pump ripple (off by default)
     "z": 10,
     "n_p": 1450.0,  # rpm
@@ -101,14 +101,25 @@ def params_with(**overrides):
 
 
 def reg_root(x, d):
-    """Regularised signed square root x / (x^2 + d^2)^(1/4)."""
-    return x / (x * x + d * d) ** 0.25
+    """Signed square root, replaced by the C1 odd cubic sqrt(d) r (5 - r^2)/4
+    (r = x/d) for |x| < d."""
+    if np.ndim(x):
+        x = np.asarray(x, dtype=float)
+        r = x / d
+        inside = math.sqrt(d) * r * (1.25 - 0.25 * r * r)
+        return np.where(np.abs(x) >= d, np.copysign(np.sqrt(np.abs(x)), x), inside)
+    if abs(x) >= d:
+        return math.copysign(math.sqrt(abs(x)), x)
+    r = x / d
+    return math.sqrt(d) * r * (1.25 - 0.25 * r * r)
 
 
 def reg_root_deriv(x, d):
-    """d/dx of reg_root: (x^2/2 + d^2) / (x^2 + d^2)^(5/4)."""
-    s = x * x + d * d
-    return (0.5 * x * x + d * d) / s**1.25
+    """d/dx of reg_root: 1/(2 sqrt|x|) outside, (5 - 3 r^2)/(4 sqrt d) inside."""
+    if abs(x) >= d:
+        return 0.5 / math.sqrt(abs(x))
+    r = x / d
+    return (1.25 - 0.75 * r * r) / math.sqrt(d)
 
 
 def friction_coefficient(p):

@@ -44,7 +44,8 @@ def test_steady_state_is_a_fixed_point():
 
 
 def test_equilibrium_independent_of_regularisation():
-    # regRoot with p_reg = 100 Pa changes the Table 2 results by far less than 1e-4
+    # The cubic band |dp| < p_reg = 100 Pa is far from the Table 2 operating point,
+    # so the equilibrium does not depend on p_reg at all
     a = ref.equilibrium()
     b = ref.equilibrium(ref.params_with(p_reg=1e-3))
     for name in ("X", "p1", "p2"):
@@ -77,7 +78,10 @@ def test_jacobian_matches_finite_differences():
 def test_reg_root():
     assert ref.reg_root(0.0, 100.0) == 0.0
     assert ref.reg_root(-4e4, 100.0) == pytest.approx(-ref.reg_root(4e4, 100.0))
-    assert ref.reg_root(84000.0, 100.0) == pytest.approx(math.sqrt(84000.0), rel=1e-6)
+    assert ref.reg_root(84000.0, 100.0) == math.sqrt(84000.0)
+    # C1 at the join
+    assert ref.reg_root(100.0 - 1e-9, 100.0) == pytest.approx(10.0, abs=1e-9)
+    assert ref.reg_root_deriv(100.0 - 1e-9, 100.0) == pytest.approx(0.05, abs=1e-9)
 
 
 def test_analysis_helper():
