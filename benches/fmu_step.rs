@@ -92,8 +92,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn run(lib: &Library, tolerance: Option<f64>) -> Run {
-    let slave = Slave::instantiate(lib, "bench", &model_description::guid(), false).expect("instantiate");
-    assert_eq!(slave.set_real(&[vr("w0"), vr("f_w")], &[0.58e-3, 60.0]), fmi2OK);
+    let slave =
+        Slave::instantiate(lib, "bench", &model_description::guid(), false).expect("instantiate");
+    assert_eq!(
+        slave.set_real(&[vr("w0"), vr("f_w")], &[0.58e-3, 60.0]),
+        fmi2OK
+    );
     assert_eq!(slave.initialize(tolerance, 0.0, Some(2.0)), fmi2OK);
     // Turn on the solver statistics only to read the RHS count at the end.
     let h = 1e-4;
@@ -118,7 +122,10 @@ fn run(lib: &Library, tolerance: Option<f64>) -> Run {
     let rhs: f64 = stats
         .text
         .split(", ")
-        .find_map(|part| part.strip_suffix(" RHS and").or_else(|| part.split(" RHS").next().filter(|_| part.contains(" RHS"))))
+        .find_map(|part| {
+            part.strip_suffix(" RHS and")
+                .or_else(|| part.split(" RHS").next().filter(|_| part.contains(" RHS")))
+        })
         .and_then(|n| n.trim().parse().ok())
         .expect("RHS count in the statistics");
     Run {
@@ -140,13 +147,17 @@ fn main() {
     );
     for tolerance in [None, Some(1e-8)] {
         let runs: Vec<Run> = (0..15).map(|_| run(&lib, tolerance)).collect();
-        let label = tolerance.map(|t| format!("{t:e}")).unwrap_or_else(|| "default 1e-6".into());
+        let label = tolerance
+            .map(|t| format!("{t:e}"))
+            .unwrap_or_else(|| "default 1e-6".into());
         println!(
             "{label:>12} {:>14.1} {:>12.2} {:>16.0} {:>18.3}",
             median(runs.iter().map(|r| r.ns_per_step).collect()),
             median(runs.iter().map(|r| r.rhs_per_step).collect()),
             median(runs.iter().map(|r| r.real_time_factor).collect()),
-            runs.iter().map(|r| r.allocations_per_step).fold(0.0, f64::max),
+            runs.iter()
+                .map(|r| r.allocations_per_step)
+                .fold(0.0, f64::max),
         );
     }
 }
