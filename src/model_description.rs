@@ -3,7 +3,7 @@
 //! that is a hash of the rest of the document.
 
 use crate::instance::{Category, DEFAULT_TOLERANCE};
-use crate::variables::{self, Access, Causality, Variable, VARIABLES};
+use crate::variables::{self, format_number as number, Access, Causality, Variable, VARIABLES};
 use quick_xml::events::{BytesDecl, Event};
 use quick_xml::Writer;
 use sha2::{Digest, Sha256};
@@ -18,15 +18,6 @@ pulsation spectrum in a hydraulic system with a vibrating proportional valve', J
 /// The default experiment of issue 2: 2 s at a communication step of 1e-4 s.
 pub const DEFAULT_STOP_TIME: f64 = 2.0;
 pub const DEFAULT_STEP_SIZE: f64 = 1e-4;
-
-/// A number as the XML writes it: the shortest text that reads back to the same f64.
-pub fn number(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
 
 /// The one-based indices into ModelVariables of the variables with causality `c`.
 fn indices(c: Causality) -> impl Iterator<Item = usize> {
@@ -267,6 +258,7 @@ mod tests {
 
     #[test]
     fn numbers_round_trip() {
+        use crate::variables::format_number as number;
         for x in [
             0.0,
             1.55e-12,

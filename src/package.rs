@@ -2,7 +2,7 @@
 //! and the documentation), and the committed copy of the modelDescription.xml.
 
 use crate::model_description::{self, MODEL_IDENTIFIER};
-use crate::variables::{Access, VARIABLES};
+use crate::variables::VARIABLES;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -46,12 +46,7 @@ fn escape(s: &str) -> String {
 pub fn documentation() -> String {
     let mut rows = String::new();
     for (vr, v) in VARIABLES.iter().enumerate() {
-        let start = match v.access {
-            Access::Real { start: Some(x), .. } => model_description::number(x),
-            Access::Real { start: None, .. } => String::new(),
-            Access::Integer { start, .. } => start.to_string(),
-            Access::Boolean { start, .. } => start.to_string(),
-        };
+        let start = crate::variables::start_text(v);
         let unit = v.unit.map(|u| u.name).unwrap_or("1");
         rows += &format!(
             "<tr><td><code>{}</code></td><td>{vr}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
@@ -101,7 +96,7 @@ communication step.</p>
 </body></html>
 "#,
         description = escape(model_description::DESCRIPTION),
-        tol = model_description::number(crate::instance::DEFAULT_TOLERANCE),
+        tol = crate::variables::format_number(crate::instance::DEFAULT_TOLERANCE),
         reference = escape(REFERENCE),
     )
 }

@@ -426,25 +426,46 @@ pub fn units() -> Vec<&'static Unit> {
     seen
 }
 
+/// A number as the XML and the documentation write it: the shortest text that reads back
+/// to the same f64.
+pub fn format_number(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The start value as text (empty for calculated outputs).
+pub fn start_text(v: &Variable) -> String {
+    match v.access {
+        Access::Real { start: Some(x), .. } => format_number(x),
+        Access::Real { start: None, .. } => String::new(),
+        Access::Integer { start, .. } => start.to_string(),
+        Access::Boolean { start, .. } => start.to_string(),
+    }
+}
+
 /// The variables table as Markdown (for the README and the FMU's documentation).
 pub fn markdown_table() -> String {
     let mut t = String::from(
-        "| name | vr | causality | variability | type | unit | start | description |\n|---|---|---|---|---|---|---|---|\n",
+        "| name | vr | causality | variability | type | unit (display) | start | description |\n|---|---|---|---|---|---|---|---|\n",
     );
     for (vr, v) in VARIABLES.iter().enumerate() {
-        let start = match v.access {
-            Access::Real { start: Some(x), .. } => format!("{x:e}"),
-            Access::Real { start: None, .. } => String::new(),
-            Access::Integer { start, .. } => start.to_string(),
-            Access::Boolean { start, .. } => start.to_string(),
+        let unit = match v.unit {
+            Some(u) => match &u.display {
+                Some(d) => format!("{} ({})", u.name, d.name),
+                None => u.name.to_owned(),
+            },
+            None => "1".to_owned(),
         };
-        let unit = v.unit.map(|u| u.name).unwrap_or("1");
         t += &format!(
-            "| `{}` | {vr} | {} | {} | {} | {unit} | {start} | {} |\n",
+            "| `{}` | {vr} | {} | {} | {} | {unit} | {} | {} |\n",
             v.name,
             v.causality.as_str(),
             v.variability.as_str(),
             v.type_name(),
+            start_text(v),
             v.description.replace('|', "/")
         );
     }
@@ -454,6 +475,22 @@ pub fn markdown_table() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The README's table is this one (regenerate it with `cargo run -- variables`).
+    #[test]
+    fn the_readme_table_is_current() {
+        let readme = include_str!("../README.md");
+        let begin = "<!-- variables:begin -->\n";
+        let section = readme
+            .split(begin)
+            .nth(1)
+            .and_then(|rest| rest.split("<!-- variables:end -->").next())
+            .expect("README.md has the variables markers");
+        assert!(
+            section == markdown_table(),
+            "README.md's variables table is stale: paste the output of `cargo run -- variables`"
+        );
+    }
 
     #[test]
     fn names_are_unique() {

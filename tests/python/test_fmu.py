@@ -566,3 +566,17 @@ def test_steady_start_false(fmu):
         assert err <= ACC_RTOL, f"{name}: max deviation from the reference {err:.2e} (of {scale:g})"
         # and it settles to the equilibrium
         assert res[name][-1] == pytest.approx(eq[name], rel=1e-4), name
+
+
+def test_readme_fmpy_script_runs(fmu_file):
+    """The five-line FMPy script of the README runs as printed, from the repository root,
+    and prints the mean p2 of the 60 Hz case (about 21.75 bar in the paper's form)."""
+    require_fmu()
+    readme = (REPO / "README.md").read_text()
+    script = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len([line for line in script.splitlines() if line.strip()]) == 5, script
+    out = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    mean_p2_bar = float(out.stdout.split()[0])
+    assert abs(mean_p2_bar - 21.75) < 0.01, out.stdout
