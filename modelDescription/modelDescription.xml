@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="VibratingValve" guid="{3f77427d-fd40-1985-57d9-b9f109ce3521}" description="Proportional spool valve on a vibrating frame, with the volumes before and after it and a throttle to tank (seed eq. 6 of &apos;Identification of pressure pulsation spectrum in a hydraulic system with a vibrating proportional valve&apos;, JVC 2023)" generationTool="vibrating_valve 0.1.0" version="0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="VibratingValve" guid="{3b482b02-2f6f-be36-5f3d-8948785a1899}" description="Proportional spool valve on a vibrating frame, with the volumes before and after it and a throttle to tank (seed eq. 6 of &apos;Identification of pressure pulsation spectrum in a hydraulic system with a vibrating proportional valve&apos;, JVC 2023)" generationTool="vibrating_valve 0.1.0" version="0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="VibratingValve" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -58,7 +58,7 @@
     <Category name="logStatusDiscard" description="Steps the solver could not complete (fmi2Discard)"/>
     <Category name="logStatusError" description="Errors: bad arguments, bad values, calls in the wrong state"/>
     <Category name="logStatusFatal" description="Fatal errors (a panic inside the FMU)"/>
-    <Category name="logCalls" description="Every call of an FMI function, with its arguments"/>
+    <Category name="logCalls" description="Every call of an FMI function, by name"/>
     <Category name="logSolver" description="Solver statistics at the end of a run"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="2" tolerance="1e-6" stepSize="1e-4"/>

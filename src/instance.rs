@@ -168,7 +168,7 @@ impl Category {
             Category::StatusDiscard => "Steps the solver could not complete (fmi2Discard)",
             Category::StatusError => "Errors: bad arguments, bad values, calls in the wrong state",
             Category::StatusFatal => "Fatal errors (a panic inside the FMU)",
-            Category::Calls => "Every call of an FMI function, with its arguments",
+            Category::Calls => "Every call of an FMI function, by name",
             Category::Solver => "Solver statistics at the end of a run",
         }
     }

@@ -63,6 +63,10 @@ pub trait OdeSystem<const N: usize> {
 pub enum Method {
     /// Explicit Dormand-Prince 5(4), for non-stiff phases.
     DormandPrince54,
+    /// Explicit 4(3) pair of Sofroniou and Spaletta (FSAL, 4 new evaluations per step):
+    /// taken instead of DOPRI5 while the step is set by the caller's landing points
+    /// rather than by the tolerance, where it meets the tolerance at two thirds of the cost.
+    SofroniouSpaletta43,
     /// Linearly implicit (Rosenbrock) RODAS4, for stiff phases.
     Rodas4,
 }
@@ -194,6 +198,50 @@ const DOPRI5: Dopri5Tableau = Dopri5Tableau {
     e7: -1.0 / 40.0,
 };
 
+/// The explicit 4(3) pair with the FSAL property of M. Sofroniou and G. Spaletta,
+/// "Construction of explicit Runge-Kutta pairs with stiffness detection", Mathematical
+/// and Computer Modelling 40 (2004) 1157-1169 (the order-4 pair of Mathematica's
+/// `"ExplicitRungeKutta"`). Five stages, `c = (0, 2/5, 3/5, 1, 1)`, the fifth being
+/// `f(t + h, ynew)`; `e_i = b_i - bhat_i`. The order conditions (4 for `b`, 3 for `bhat`)
+/// are checked in the tests.
+struct Ss43Tableau {
+    c2: f64,
+    c3: f64,
+    a21: f64,
+    a31: f64,
+    a32: f64,
+    a41: f64,
+    a42: f64,
+    a43: f64,
+    b1: f64,
+    b2: f64,
+    b3: f64,
+    b4: f64,
+    e: [f64; 5],
+}
+
+const SS43: Ss43Tableau = Ss43Tableau {
+    c2: 2.0 / 5.0,
+    c3: 3.0 / 5.0,
+    a21: 2.0 / 5.0,
+    a31: -3.0 / 20.0,
+    a32: 3.0 / 4.0,
+    a41: 19.0 / 44.0,
+    a42: -15.0 / 44.0,
+    a43: 10.0 / 11.0,
+    b1: 11.0 / 72.0,
+    b2: 25.0 / 72.0,
+    b3: 25.0 / 72.0,
+    b4: 11.0 / 72.0,
+    e: [
+        11.0 / 72.0 - 1251515.0 / 8970912.0,
+        25.0 / 72.0 - 3710105.0 / 8970912.0,
+        25.0 / 72.0 - 2519695.0 / 8970912.0,
+        11.0 / 72.0 - 61105.0 / 8970912.0,
+        -119041.0 / 747576.0,
+    ],
+};
+
 /// RODAS4 coefficients: the method RODAS of [HW II] Sect. VI.4, transcribed
 /// digit for digit from subroutine `ROCOE`, coefficient set `METH = 1`, of
 /// Hairer's `rodas.f` (the same numbers are in `Rodas4Tableau` of Julia's
@@ -305,6 +353,16 @@ const DOPRI5_CTRL: Controller = Controller {
     alpha: 1.0 / 5.0 - 0.75 * BETA,
     facmax: 10.0,
 };
+/// Sofroniou-Spaletta 4(3): q = 3.
+const SS43_CTRL: Controller = Controller {
+    alpha: 1.0 / 4.0 - 0.75 * BETA,
+    facmax: 10.0,
+};
+/// DOPRI5's error below which its steps are short enough for the cheap pair to be tried.
+const CHEAP_TRY_BELOW: f64 = 0.01;
+/// Steps the cheap pair waits after it failed, at first and at most (doubling between).
+const CHEAP_BACKOFF_MIN: u32 = 16;
+const CHEAP_BACKOFF_MAX: u32 = 4096;
 /// RODAS4: q = 3.
 const RODAS4_CTRL: Controller = Controller {
     alpha: 1.0 / 4.0 - 0.75 * BETA,
@@ -534,6 +592,46 @@ fn dopri5_step<const N: usize, S: OdeSystem<N>>(
     }
 }
 
+/// Result of one Sofroniou-Spaletta step.
+struct Ss43Out<const N: usize> {
+    y_new: SVector<f64, N>,
+    /// FSAL stage f(t + h, y_new).
+    k5: SVector<f64, N>,
+    err: SVector<f64, N>,
+    /// Stage-4 argument (at t + h) and k4, for the stiffness quotient.
+    y4: SVector<f64, N>,
+    k4: SVector<f64, N>,
+}
+
+/// One Sofroniou-Spaletta 4(3) step of (signed) size `h` from (t, y) with first stage
+/// `k1 = f(t, y)`; 4 evaluations of `rhs`.
+#[inline]
+fn ss43_step<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+    k1: &SVector<f64, N>,
+) -> Ss43Out<N> {
+    let c = &SS43;
+    let k2 = sys.rhs(t + c.c2 * h, &(y + k1 * (h * c.a21)));
+    let k3 = sys.rhs(t + c.c3 * h, &(y + (k1 * c.a31 + k2 * c.a32) * h));
+    let t1 = t + h;
+    let y4 = y + (k1 * c.a41 + k2 * c.a42 + k3 * c.a43) * h;
+    let k4 = sys.rhs(t1, &y4);
+    let y_new = y + (k1 * c.b1 + k2 * c.b2 + k3 * c.b3 + k4 * c.b4) * h;
+    let k5 = sys.rhs(t1, &y_new);
+    let e = &c.e;
+    let err = (k1 * e[0] + k2 * e[1] + k3 * e[2] + k4 * e[3] + k5 * e[4]) * h;
+    Ss43Out {
+        y_new,
+        k5,
+        err,
+        y4,
+        k4,
+    }
+}
+
 /// One RODAS4 step of (signed) size `h` from (t, y) with `f0 = f(t, y)`,
 /// `ft = df/dt(t, y)` and `lu` = LU of `I/(gamma h) - J(t, y)`; 5 evaluations
 /// of `rhs`. Returns (ynew, error estimate).
@@ -590,6 +688,7 @@ pub fn fixed_step<const N: usize, S: OdeSystem<N>>(
     let f0 = sys.rhs(t, y);
     let y_new = match method {
         Method::DormandPrince54 => dopri5_step(sys, t, y, h, &f0).y_new,
+        Method::SofroniouSpaletta43 => ss43_step(sys, t, y, h, &f0).y_new,
         Method::Rodas4 => {
             let (j, ft) = sys.jacobian(t, y);
             let lu = Lu::factor(rodas4_matrix(&j, h)).ok_or(SolverError::SingularMatrix { t })?;
@@ -665,6 +764,9 @@ pub struct Integrator<const N: usize> {
     /// Consecutive RODAS4 steps that looked non-stiff.
     rodas_nonstiff_hits: u32,
     nonstiff_switches: u64,
+    /// Steps to wait before the cheap pair is tried again, and the next wait.
+    cheap_wait: u32,
+    cheap_backoff: u32,
     stats: Stats,
 }
 
@@ -687,6 +789,8 @@ impl<const N: usize> Integrator<N> {
             stiff_steps_needed: STIFF_STEPS,
             rodas_nonstiff_hits: 0,
             nonstiff_switches: 0,
+            cheap_wait: 0,
+            cheap_backoff: CHEAP_BACKOFF_MIN,
             stats: Stats::default(),
         }
     }
@@ -931,6 +1035,24 @@ impl<const N: usize> Integrator<N> {
             steps += 1;
             let hs = dir * h;
             let t_new = if last { t_end } else { t + hs };
+            // While the steps are set by the landing points and not by the tolerance
+            // (DOPRI5's last error was below CHEAP_TRY_BELOW, a step 2.5 times shorter
+            // than it could be), the cheaper 4(3) pair is tried in place of DOPRI5. It
+            // keeps the steps as long as it meets the tolerance and they are landing
+            // steps; otherwise DOPRI5 takes over.
+            if self.forced.is_none() {
+                match self.method {
+                    Method::DormandPrince54
+                        if last && self.cheap_wait == 0 && self.err_prev < CHEAP_TRY_BELOW =>
+                    {
+                        self.method = Method::SofroniouSpaletta43;
+                    }
+                    Method::SofroniouSpaletta43 if !last => {
+                        self.method = Method::DormandPrince54;
+                    }
+                    _ => {}
+                }
+            }
 
             // Outcome of the attempt.
             let accepted;
@@ -978,6 +1100,46 @@ impl<const N: usize> Integrator<N> {
                         }
                         y = st.y_new;
                         f0 = st.k7;
+                        self.cheap_wait = self.cheap_wait.saturating_sub(1);
+                    }
+                }
+                Method::SofroniouSpaletta43 => {
+                    ctrl = &SS43_CTRL;
+                    let st = ss43_step(sys, t, &y, hs, &f0);
+                    self.stats.rhs_evals += 4;
+                    let mut sum = 0.0;
+                    let mut num = 0.0;
+                    let mut den = 0.0;
+                    for i in 0..N {
+                        let sk =
+                            self.tol.atol[i] + self.tol.rtol * y[i].abs().max(st.y_new[i].abs());
+                        let w = 1.0 / sk;
+                        let r = st.err[i] * w;
+                        sum += r * r;
+                        let dk = (st.k5[i] - st.k4[i]) * w;
+                        num += dk * dk;
+                        let dy = (st.y_new[i] - st.y4[i]) * w;
+                        den += dy * dy;
+                    }
+                    err = (sum / N as f64).sqrt();
+                    finite = err.is_finite() && all_finite(&st.y_new) && all_finite(&st.k5);
+                    // The quotient h ||k5 - k4|| / ||ynew - y4|| estimates h*lambda, as in
+                    // dopri5.f; past 2.5 the pair is near its stability limit.
+                    let stable = den > 0.0 && h * h * num <= NONSTIFF_HRHO * NONSTIFF_HRHO * den
+                        || num == 0.0;
+                    accepted = finite && err <= 1.0 && (stable || self.forced.is_some());
+                    if accepted {
+                        self.cheap_backoff = CHEAP_BACKOFF_MIN;
+                        y = st.y_new;
+                        f0 = st.k5;
+                    } else if self.forced.is_none() {
+                        // Not a failure of the step size: DOPRI5 retries the same step,
+                        // and the cheap pair waits, longer each time it fails.
+                        self.stats.rejected_steps += 1;
+                        self.method = Method::DormandPrince54;
+                        self.cheap_wait = self.cheap_backoff;
+                        self.cheap_backoff = (2 * self.cheap_backoff).min(CHEAP_BACKOFF_MAX);
+                        continue;
                     }
                 }
                 Method::Rodas4 => {
@@ -1056,6 +1218,8 @@ impl<const N: usize> Integrator<N> {
                 jac = None;
                 if self.forced.is_none() {
                     match self.method {
+                        // Its own stiffness quotient already sent it back to DOPRI5.
+                        Method::SofroniouSpaletta43 => {}
                         Method::DormandPrince54 => {
                             if self.stiff_hits >= self.stiff_steps_needed {
                                 // Confirm with the Jacobian at the new point: the
@@ -1478,6 +1642,109 @@ mod tests {
     }
 
     #[test]
+    fn ss43_has_order_4() {
+        let k = Kepler { e: 0.5 };
+        let t_end = 2.0 * std::f64::consts::PI;
+        let (p1, p2, e) =
+            observed_orders(Method::SofroniouSpaletta43, &k, &|t| k.exact(t), t_end, 256);
+        println!("SS43 Kepler e=0.5, h=2pi/256,/512,/1024: errors {e:?}, orders {p1:.3} {p2:.3}");
+        assert!((p1 - 4.0).abs() <= 0.3, "{p1}");
+        assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
+    }
+
+    /// The order conditions of the Sofroniou-Spaletta pair, written out: the weights b
+    /// satisfy the eight conditions of order 4, the embedded weights bhat = b - e the four
+    /// of order 3 (but not all of order 4, or the estimate would vanish).
+    #[test]
+    fn ss43_coefficients_satisfy_the_order_conditions() {
+        let t = &SS43;
+        let c = [0.0, t.c2, t.c3, 1.0, 1.0];
+        let a = [
+            [0.0; 5],
+            [t.a21, 0.0, 0.0, 0.0, 0.0],
+            [t.a31, t.a32, 0.0, 0.0, 0.0],
+            [t.a41, t.a42, t.a43, 0.0, 0.0],
+            [t.b1, t.b2, t.b3, t.b4, 0.0],
+        ];
+        for i in 0..5 {
+            let row: f64 = a[i].iter().sum();
+            assert!((row - c[i]).abs() < 1e-15, "row sum {i}");
+        }
+        let b = [t.b1, t.b2, t.b3, t.b4, 0.0];
+        let bhat: Vec<f64> = (0..5).map(|i| b[i] - t.e[i]).collect();
+        let ac: Vec<f64> = (0..5)
+            .map(|i| (0..5).map(|j| a[i][j] * c[j]).sum())
+            .collect();
+        let ac2: Vec<f64> = (0..5)
+            .map(|i| (0..5).map(|j| a[i][j] * c[j] * c[j]).sum())
+            .collect();
+        let aac: Vec<f64> = (0..5)
+            .map(|i| (0..5).map(|j| a[i][j] * ac[j]).sum())
+            .collect();
+        let dot = |w: &[f64], v: &dyn Fn(usize) -> f64| (0..5).map(|i| w[i] * v(i)).sum::<f64>();
+        let order3 = |w: &[f64]| {
+            [
+                dot(w, &|_| 1.0) - 1.0,
+                dot(w, &|i| c[i]) - 0.5,
+                dot(w, &|i| c[i] * c[i]) - 1.0 / 3.0,
+                dot(w, &|i| ac[i]) - 1.0 / 6.0,
+            ]
+        };
+        let order4 = |w: &[f64]| {
+            [
+                dot(w, &|i| c[i].powi(3)) - 0.25,
+                dot(w, &|i| c[i] * ac[i]) - 0.125,
+                dot(w, &|i| ac2[i]) - 1.0 / 12.0,
+                dot(w, &|i| aac[i]) - 1.0 / 24.0,
+            ]
+        };
+        for r in order3(&b).iter().chain(order4(&b).iter()) {
+            assert!(r.abs() < 1e-15, "b: {r}");
+        }
+        for r in order3(&bhat) {
+            assert!(r.abs() < 1e-15, "bhat: {r}");
+        }
+        assert!(order4(&bhat).iter().any(|r| r.abs() > 1e-4));
+    }
+
+    /// In the production pattern (every call far shorter than the step the tolerance
+    /// allows) the cheap pair takes the steps at 4 evaluations; at a tolerance it cannot
+    /// meet, DOPRI5 does, and the cheap pair's retries stay rare.
+    #[test]
+    fn cheap_pair_takes_landing_limited_steps_and_yields_at_tight_tolerance() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let y0 = V4::new(1.0, -1.0, 0.5, 2.0);
+        for (rtol, cheap) in [(1e-6, true), (1e-12, false)] {
+            let mut y = y0;
+            let mut integ = Integrator::new(tol4(rtol, rtol * 1e-2));
+            let calls = 4000;
+            for k in 0..calls {
+                let (t, t_end) = (k as f64 * 1e-4, (k + 1) as f64 * 1e-4);
+                integ.advance(&prob, t, &mut y, t_end).unwrap();
+            }
+            let per_call = integ.stats().rhs_evals as f64 / calls as f64;
+            let err = rel_err(&y, &prob.exact(4000.0 * 1e-4, &y0));
+            println!(
+                "rtol {rtol:e}: {per_call:.3} rhs/call, method {:?}, rel err {err:e}",
+                integ.method()
+            );
+            assert!(err < 100.0 * rtol.max(1e-13), "{err}");
+            if cheap {
+                assert_eq!(integ.method(), Method::SofroniouSpaletta43);
+                assert!(per_call < 4.1, "{per_call}");
+            } else {
+                assert_eq!(integ.method(), Method::DormandPrince54);
+                // Failed tries of the cheap pair back off, so they stay rare.
+                assert!(
+                    integ.stats().rejected_steps <= calls / 16,
+                    "{:?}",
+                    integ.stats()
+                );
+            }
+        }
+    }
+
+    #[test]
     fn wrong_df_dt_breaks_rodas4_order() {
         // The order test can fail: dropping df/dt in the non-autonomous
         // problem reduces RODAS4 to order 1 (the d_i terms are first order).
@@ -1520,7 +1787,7 @@ mod tests {
             integ.step_size()
         );
         assert!(worst < 1e-6, "{worst}");
-        assert_eq!(integ.method(), Method::DormandPrince54);
+        assert_ne!(integ.method(), Method::Rodas4);
         assert_eq!(st.stiff_switches, 0);
         assert!(per_call < 6.5, "{per_call}");
     }
@@ -1648,14 +1915,20 @@ mod tests {
         assert_eq!(integ.step_size(), h1);
         assert_eq!(s1.accepted_steps - s0.accepted_steps, 1);
         assert_eq!(s1.rejected_steps, s0.rejected_steps);
-        // FSAL carried over: exactly 6 new rhs evaluations for that step.
-        assert_eq!(s1.rhs_evals - s0.rhs_evals, 6);
+        // FSAL carried over: exactly 4 new rhs evaluations for that step, taken by the
+        // cheap pair since the call is far shorter than the proposal.
+        assert_eq!(integ.method(), Method::SofroniouSpaletta43);
+        assert_eq!(s1.rhs_evals - s0.rhs_evals, 4);
         // A call shorter than the proposal takes exactly one step.
+        // The tiny step's small error invites the cheap pair again; at 0.7 h1 it misses
+        // the tolerance (DOPRI5 chose h1), so DOPRI5 redoes the step: 4 + 6 evaluations.
         let t2 = t1 + 0.7 * h1;
         integ.advance(&Smooth, t1, &mut y, t2).unwrap();
         let s2 = integ.stats();
         assert_eq!(s2.accepted_steps - s1.accepted_steps, 1);
-        assert_eq!(s2.rhs_evals - s1.rhs_evals, 6);
+        assert_eq!(s2.rejected_steps - s1.rejected_steps, 1);
+        assert_eq!(s2.rhs_evals - s1.rhs_evals, 10);
+        assert_eq!(integ.method(), Method::DormandPrince54);
         assert!(integ.step_size() >= h1);
         assert!((y - Smooth::exact(t2)).amax() < 1e-6);
     }
@@ -1722,7 +1995,10 @@ mod tests {
         let s0 = integ.stats();
         integ.invalidate_cache();
         integ.advance(&Smooth, 0.1, &mut y, 0.1 + 0.5 * h).unwrap();
-        assert_eq!(integ.stats().rhs_evals - s0.rhs_evals, 7);
+        // f(t, y) again, then the 4 of the cheap pair, which took the landing step that
+        // ended the previous call.
+        assert_eq!(integ.method(), Method::SofroniouSpaletta43);
+        assert_eq!(integ.stats().rhs_evals - s0.rhs_evals, 5);
         assert_eq!(integ.step_size(), h);
         // A state changed by the caller is detected too.
         let s1 = integ.stats();
@@ -1730,7 +2006,8 @@ mod tests {
         integ
             .advance(&Smooth, 0.1 + 0.5 * h, &mut y, 0.1 + h)
             .unwrap();
-        assert_eq!(integ.stats().rhs_evals - s1.rhs_evals, 7);
+        // f(t, y) again, then the cheap pair: the last DOPRI5 error was small.
+        assert_eq!(integ.stats().rhs_evals - s1.rhs_evals, 5);
         // reset: fresh start, tolerances kept.
         integ.reset();
         assert_eq!(integ.step_size(), 0.0);
@@ -1944,7 +2221,7 @@ mod tests {
             auto.nonstiff_switches()
         );
         assert!(saw_rodas);
-        assert_eq!(auto.method(), Method::DormandPrince54);
+        assert_ne!(auto.method(), Method::Rodas4);
         assert!(auto.stats().stiff_switches <= 2);
         assert!(auto.nonstiff_switches() >= 1 && auto.nonstiff_switches() <= 2);
         assert!(worst < 1e-5, "{worst}");

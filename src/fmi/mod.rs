@@ -200,6 +200,7 @@ pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
         if bytes[i] == b'%' {
             let hex = bytes
                 .get(i + 1..i + 3)
+                .filter(|h| h.iter().all(u8::is_ascii_hexdigit))
                 .and_then(|h| std::str::from_utf8(h).ok())
                 .and_then(|h| u8::from_str_radix(h, 16).ok())
                 .ok_or_else(|| format!("\"{uri}\" has a malformed percent escape at byte {i}"))?;
@@ -871,6 +872,7 @@ mod tests {
             "file://server/share",
             "file:///bad%2",
             "file:///bad%zz",
+            "file:///bad%+1",
             "/plain/path",
         ] {
             assert!(resource_path(bad).is_err(), "{bad}");
