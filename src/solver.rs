@@ -861,6 +861,154 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
+    /// Append the whole integrator state to `out`, field by field, little-endian (for
+    /// serialized FMU states). [`Integrator::decode`] reads it back bit for bit.
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        let f = |out: &mut Vec<u8>, x: f64| out.extend_from_slice(&x.to_le_bytes());
+        let u = |out: &mut Vec<u8>, x: u64| out.extend_from_slice(&x.to_le_bytes());
+        let method_code = |m: Method| match m {
+            Method::DormandPrince54 => 1u8,
+            Method::SofroniouSpaletta43 => 2,
+            Method::Rodas4 => 3,
+        };
+        f(out, self.tol.rtol);
+        self.tol.atol.iter().for_each(|x| f(out, *x));
+        u(out, self.max_steps);
+        out.push(self.forced.map_or(0, method_code));
+        out.push(method_code(self.method));
+        f(out, self.h);
+        f(out, self.err_prev);
+        out.push(self.fsal_valid as u8);
+        f(out, self.fsal_t);
+        self.fsal_y.iter().for_each(|x| f(out, *x));
+        self.fsal_f.iter().for_each(|x| f(out, *x));
+        for c in [
+            self.stiff_hits,
+            self.nonstiff_hits,
+            self.stiff_steps_needed,
+            self.rodas_nonstiff_hits,
+            self.cheap_wait,
+            self.cheap_backoff,
+        ] {
+            u(out, u64::from(c));
+        }
+        u(out, self.nonstiff_switches);
+        let st = &self.stats;
+        for c in [
+            st.rhs_evals,
+            st.jacobian_evals,
+            st.lu_decompositions,
+            st.accepted_steps,
+            st.rejected_steps,
+            st.stiff_switches,
+        ] {
+            u(out, c);
+        }
+    }
+
+    /// Read an integrator written by [`Integrator::encode`] from the front of `input`,
+    /// advancing it. Fails, naming the field, on truncation or invalid values.
+    pub fn decode(input: &mut &[u8]) -> Result<Self, String> {
+        fn take<'a>(input: &mut &'a [u8], n: usize, what: &str) -> Result<&'a [u8], String> {
+            if input.len() < n {
+                return Err(format!("solver state truncated at {what}"));
+            }
+            let (head, rest) = input.split_at(n);
+            *input = rest;
+            Ok(head)
+        }
+        let f = |input: &mut &[u8], what: &str| -> Result<f64, String> {
+            let b = take(input, 8, what)?;
+            Ok(f64::from_le_bytes(b.try_into().expect("8 bytes")))
+        };
+        let u = |input: &mut &[u8], what: &str| -> Result<u64, String> {
+            let b = take(input, 8, what)?;
+            Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        };
+        let u32_of = |input: &mut &[u8], what: &str| -> Result<u32, String> {
+            u32::try_from(u(input, what)?).map_err(|_| format!("solver {what} out of range"))
+        };
+        let method = |code: u8, what: &str| match code {
+            1 => Ok(Method::DormandPrince54),
+            2 => Ok(Method::SofroniouSpaletta43),
+            3 => Ok(Method::Rodas4),
+            _ => Err(format!("solver {what} has the unknown method code {code}")),
+        };
+        let vector = |input: &mut &[u8], what: &str| -> Result<SVector<f64, N>, String> {
+            let mut v = SVector::<f64, N>::zeros();
+            for x in v.iter_mut() {
+                *x = f(input, what)?;
+            }
+            Ok(v)
+        };
+        let rtol = f(input, "rtol")?;
+        let atol = vector(input, "atol")?;
+        let max_steps = u(input, "max_steps")?;
+        let forced = match take(input, 1, "forced method")?[0] {
+            0 => None,
+            c => Some(method(c, "forced method")?),
+        };
+        let current = method(take(input, 1, "method")?[0], "method")?;
+        let h = f(input, "step size")?;
+        let err_prev = f(input, "error memory")?;
+        let fsal_valid = match take(input, 1, "FSAL flag")?[0] {
+            0 => false,
+            1 => true,
+            b => return Err(format!("solver FSAL flag is {b}, not 0 or 1")),
+        };
+        let fsal_t = f(input, "FSAL time")?;
+        let fsal_y = vector(input, "FSAL state")?;
+        let fsal_f = vector(input, "FSAL derivative")?;
+        let stiff_hits = u32_of(input, "stiffness counter")?;
+        let nonstiff_hits = u32_of(input, "stiffness counter")?;
+        let stiff_steps_needed = u32_of(input, "stiffness counter")?;
+        let rodas_nonstiff_hits = u32_of(input, "stiffness counter")?;
+        let cheap_wait = u32_of(input, "cheap-pair counter")?;
+        let cheap_backoff = u32_of(input, "cheap-pair counter")?;
+        let nonstiff_switches = u(input, "switch count")?;
+        let mut c = [0u64; 6];
+        for x in c.iter_mut() {
+            *x = u(input, "statistics")?;
+        }
+        let finite = rtol.is_finite()
+            && atol.iter().all(|x| x.is_finite() && *x > 0.0)
+            && h.is_finite()
+            && h >= 0.0
+            && err_prev.is_finite()
+            && fsal_t.is_finite()
+            && fsal_y.iter().chain(fsal_f.iter()).all(|x| x.is_finite());
+        if !finite {
+            return Err("solver state holds a non-finite or negative value".into());
+        }
+        Ok(Self {
+            tol: Tolerances { rtol, atol },
+            max_steps,
+            forced,
+            method: current,
+            h,
+            err_prev,
+            fsal_valid,
+            fsal_t,
+            fsal_y,
+            fsal_f,
+            stiff_hits,
+            nonstiff_hits,
+            stiff_steps_needed,
+            rodas_nonstiff_hits,
+            nonstiff_switches,
+            cheap_wait,
+            cheap_backoff,
+            stats: Stats {
+                rhs_evals: c[0],
+                jacobian_evals: c[1],
+                lu_decompositions: c[2],
+                accepted_steps: c[3],
+                rejected_steps: c[4],
+                stiff_switches: c[5],
+            },
+        })
+    }
+
     /// Number of switches from RODAS4 back to DOPRI5.
     pub fn nonstiff_switches(&self) -> u64 {
         self.nonstiff_switches
@@ -1655,6 +1803,26 @@ mod tests {
     /// The order conditions of the Sofroniou-Spaletta pair, written out: the weights b
     /// satisfy the eight conditions of order 4, the embedded weights bhat = b - e the four
     /// of order 3 (but not all of order 4, or the estimate would vanish).
+    #[test]
+    fn encode_decode_round_trips_bit_for_bit_and_rejects_truncation() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let mut y = V4::new(1.0, -1.0, 0.5, 2.0);
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        for k in 0..100 {
+            let t = k as f64 * 1e-4;
+            integ.advance(&prob, t, &mut y, t + 1e-4).unwrap();
+        }
+        let mut bytes = Vec::new();
+        integ.encode(&mut bytes);
+        let mut input = bytes.as_slice();
+        let back = Integrator::<4>::decode(&mut input).unwrap();
+        assert!(input.is_empty());
+        assert_eq!(back, integ);
+        for n in 0..bytes.len() {
+            assert!(Integrator::<4>::decode(&mut &bytes[..n]).is_err(), "{n}");
+        }
+    }
+
     #[test]
     fn ss43_coefficients_satisfy_the_order_conditions() {
         let t = &SS43;
