@@ -4,6 +4,8 @@
 #   2. cargo clippy --all-targets -- -D warnings
 #   3. cargo run --release -- package      (builds fmu/VibratingValve.fmu)
 #   4. cargo test --release
+#   4b. the integration and conformance suites (tests/*.rs, which load the real .so)
+#       again under valgrind memcheck: zero errors and zero definitely-lost bytes
 #   5. the Python tests of the FMU (tests/python) in the venv target/test-venv,
 #      created from tests/python/requirements.txt when absent or out of date.
 # Any failure stops the script with a non-zero exit code.
@@ -41,6 +43,38 @@ fi
 
 step "cargo test --release"
 cargo test --release
+
+step "valgrind memcheck on the integration suites"
+if ! command -v valgrind >/dev/null 2>&1; then
+    echo "valgrind is not installed; installing it with apt-get"
+    if ! { apt-get update -qq && apt-get install -y -qq valgrind; } >/dev/null 2>&1; then
+        echo "error: valgrind is needed for the memory-safety step and could not be installed" >&2
+        exit 1
+    fi
+fi
+# The executables of the integration tests (target kind "test"), as cargo built them.
+mapfile -t SUITES < <(cargo test --release --no-run --message-format=json 2>/dev/null | python3 -c '
+import json, sys
+for line in sys.stdin:
+    try:
+        m = json.loads(line)
+    except ValueError:
+        continue
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["kind"] == ["test"]:
+        print(m["executable"])
+')
+if [ "${#SUITES[@]}" -eq 0 ]; then
+    echo "error: found no integration test executables to run under valgrind" >&2
+    exit 1
+fi
+for exe in "${SUITES[@]}"; do
+    echo "valgrind: $(basename "$exe")"
+    # The slow random-sequence and long robustness cases run natively above; under
+    # valgrind a reduced proptest count keeps the step within minutes.
+    PROPTEST_CASES="${VALGRIND_PROPTEST_CASES:-16}" valgrind --error-exitcode=1 --leak-check=full \
+        --errors-for-leak-kinds=definite --show-leak-kinds=definite --quiet \
+        "$exe" --test-threads=2 -q
+done
 
 step "Python test environment (target/test-venv)"
 PYTHON="${PYTHON:-python3}"
