@@ -20,4 +20,5 @@ pub mod model_description;
 pub mod package;
 pub mod physics;
 pub mod solver;
+pub mod study;
 pub mod variables;

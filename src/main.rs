@@ -29,6 +29,137 @@ enum Command {
     Xml,
     /// Print the table of variables as Markdown.
     Variables,
+    /// Sweep the frame-vibration frequency: p2 pulsation against frequency, resonance
+    /// peaks, the bands above a threshold, and what to change (sensitivities).
+    Sweep(SweepArgs),
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Lowest frequency [Hz].
+    #[arg(long, default_value_t = 1.0)]
+    from: f64,
+    /// Highest frequency [Hz].
+    #[arg(long, default_value_t = 200.0)]
+    to: f64,
+    /// Frequency step [Hz].
+    #[arg(long, default_value_t = 1.0)]
+    step: f64,
+    /// Constant displacement amplitude of the frame [m] (default 0.4 mm, as in Table 3).
+    #[arg(long, conflicts_with = "acceleration")]
+    displacement: Option<f64>,
+    /// Constant acceleration amplitude of the frame [m/s2], as vibration is measured.
+    #[arg(long)]
+    acceleration: Option<f64>,
+    /// Orifice opening relative to the vibrating body instead of the paper's absolute X.
+    #[arg(long)]
+    relative: bool,
+    /// Report the frequencies where the p2 amplitude exceeds this [bar].
+    #[arg(long, default_value_t = 0.3)]
+    threshold: f64,
+    /// Directory for sweep.csv and sweep.svg.
+    #[arg(long, default_value = "report")]
+    out: PathBuf,
+}
+
+fn sweep(args: &SweepArgs) -> Result<(), String> {
+    use vibrating_valve::study::{sweep as sw, Run};
+    if !(args.from > 0.0 && args.to >= args.from && args.step > 0.0) {
+        return Err(format!(
+            "need 0 < --from <= --to and --step > 0 (got {}, {}, {})",
+            args.from, args.to, args.step
+        ));
+    }
+    let amplitude = match (args.displacement, args.acceleration) {
+        (_, Some(a)) if a.is_finite() && a > 0.0 => sw::Amplitude::Acceleration(a),
+        (_, Some(a)) => return Err(format!("--acceleration {a}: must be > 0")),
+        (Some(w), None) if w.is_finite() && w > 0.0 => sw::Amplitude::Displacement(w),
+        (Some(w), None) => return Err(format!("--displacement {w}: must be > 0")),
+        (None, None) => sw::Amplitude::Displacement(0.4e-3),
+    };
+    let base = Run::default().with_flag("relative_opening", args.relative);
+    let s = sw::Sweep::range(args.from, args.to, args.step, amplitude, base);
+    let start = std::time::Instant::now();
+    let points = s.run(true)?;
+    let elapsed = start.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let csv_path = args.out.join("sweep.csv");
+    std::fs::write(&csv_path, sw::csv(&points))
+        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let svg_path = args.out.join("sweep.svg");
+    let form = if args.relative {
+        "relative opening"
+    } else {
+        "paper's form"
+    };
+    let what = match amplitude {
+        sw::Amplitude::Displacement(w) => format!("{} mm displacement", w * 1e3),
+        sw::Amplitude::Acceleration(a) => format!("{a} m/s2 acceleration"),
+    };
+    sw::plot(
+        &points,
+        Some(args.threshold * 1e5),
+        &format!("p2 pulsation, {form}, {what}"),
+        &svg_path,
+    )?;
+    println!(
+        "{} frequencies from {} to {} Hz ({form}, {what}) in {elapsed:.2} s; wrote {} and {}",
+        points.len(),
+        args.from,
+        args.to,
+        csv_path.display(),
+        svg_path.display()
+    );
+    let peaks = sw::peaks(&points);
+    println!("\nresonance peaks of the p2 amplitude:");
+    for &i in peaks.iter().take(5) {
+        println!(
+            "  {:>7.1} Hz  {:>9.5} bar",
+            points[i].f,
+            points[i].p2_amplitude * 1e-5
+        );
+    }
+    let bands = sw::bands_above(&points, args.threshold * 1e5);
+    if bands.is_empty() {
+        println!(
+            "\nthe p2 pulsation stays below {} bar at every frequency swept",
+            args.threshold
+        );
+    } else {
+        println!(
+            "\nframe-vibration frequencies at which the p2 pulsation exceeds {} bar:",
+            args.threshold
+        );
+        for (lo, hi) in bands {
+            println!("  {lo:.1} to {hi:.1} Hz");
+        }
+    }
+    if let Some(&top) = peaks.first() {
+        let sens = sw::sensitivities(&s, points[top].f, args.step.min(2.0), 0.1)?;
+        println!(
+            "\nwhat to change: sensitivity of the largest peak ({:.1} Hz) to each parameter",
+            points[top].f
+        );
+        println!(
+            "  {:<6} {:>22} {:>22}",
+            "", "d ln(amplitude)/d ln(p)", "d f_peak/d ln(p) [Hz]"
+        );
+        for x in sens {
+            let note = if x.reliable {
+                ""
+            } else {
+                "  (the peak left the window: edge values)"
+            };
+            println!(
+                "  {:<6} {:>22.3} {:>22.2}{note}",
+                x.parameter, x.amplitude, x.frequency
+            );
+        }
+        println!(
+            "  (a negative amplitude sensitivity means that raising the parameter lowers the peak)"
+        );
+    }
+    Ok(())
 }
 
 fn root() -> PathBuf {
@@ -103,6 +234,7 @@ fn main() -> ExitCode {
             print!("{}", variables::markdown_table());
             Ok(())
         }
+        Some(Command::Sweep(args)) => sweep(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,184 @@
+//! Studies of the model: runs of the FMU's own instance code in-process (the same code as
+//! the shared library, without the C boundary), frequency sweeps and their sensitivities.
+
+pub mod sweep;
+
+use crate::analysis::{harmonic_amplitude, mean};
+use crate::instance::{Instance, Outcome};
+use crate::variables::by_name;
+
+/// One run of the model: the parameters that differ from their start values, by name.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Run {
+    pub reals: Vec<(&'static str, f64)>,
+    pub booleans: Vec<(&'static str, bool)>,
+}
+
+impl Run {
+    /// Table 2 with a harmonic body vibration `w0 sin(2 pi f t)`.
+    pub fn vibration(f: f64, w0: f64) -> Run {
+        Run {
+            reals: vec![("f_w", f), ("w0", w0)],
+            booleans: Vec::new(),
+        }
+    }
+
+    pub fn with(mut self, name: &'static str, value: f64) -> Run {
+        self.reals.retain(|(n, _)| *n != name);
+        self.reals.push((name, value));
+        self
+    }
+
+    pub fn with_flag(mut self, name: &'static str, value: bool) -> Run {
+        self.booleans.retain(|(n, _)| *n != name);
+        self.booleans.push((name, value));
+        self
+    }
+}
+
+/// Sampled outputs of a run, from `t0` on every `dt`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub t0: f64,
+    pub dt: f64,
+    pub p1: Vec<f64>,
+    pub p2: Vec<f64>,
+    pub x: Vec<f64>,
+}
+
+impl Series {
+    /// The samples of the last whole number of periods of frequency `f` (all of them if
+    /// `f` is 0), so that a projection onto `f` has no leakage.
+    pub fn whole_periods(&self, f: f64) -> usize {
+        let n = self.p2.len();
+        if f <= 0.0 {
+            return n;
+        }
+        let periods = (n as f64 * self.dt * f).floor();
+        ((periods / f / self.dt).round() as usize).clamp(1, n)
+    }
+
+    /// Single-sided amplitude of p2 at `f` over the last whole periods.
+    pub fn p2_amplitude(&self, f: f64) -> f64 {
+        let n = self.whole_periods(f);
+        harmonic_amplitude(&self.p2[self.p2.len() - n..], self.dt, f)
+    }
+
+    pub fn means(&self) -> (f64, f64, f64) {
+        (mean(&self.p1), mean(&self.p2), mean(&self.x))
+    }
+}
+
+fn check(what: &str, o: Outcome, messages: &std::cell::RefCell<Vec<String>>) -> Result<(), String> {
+    match o {
+        Ok(_) => Ok(()),
+        Err(_) => Err(format!("{what} failed: {}", messages.borrow().join("; "))),
+    }
+}
+
+/// Run the model from its steady start for `t_end` seconds at communication step `h`,
+/// keeping the outputs from `record_from` on, at the default tolerance or `tolerance`.
+pub fn simulate(
+    run: &Run,
+    t_end: f64,
+    h: f64,
+    record_from: f64,
+    tolerance: Option<f64>,
+) -> Result<Series, String> {
+    let messages = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let sink = {
+        let m = messages.clone();
+        Box::new(move |_, _, text: &str| m.borrow_mut().push(text.to_owned()))
+    };
+    let mut inst = Instance::new("study", sink, false);
+    let vr = |name: &str| {
+        by_name(name)
+            .map(|(vr, _)| vr)
+            .ok_or_else(|| format!("no variable {name}"))
+    };
+    for (name, value) in &run.reals {
+        check(
+            &format!("setting {name}"),
+            inst.set_real(&[vr(name)?], &[*value]),
+            &messages,
+        )?;
+    }
+    for (name, value) in &run.booleans {
+        check(
+            &format!("setting {name}"),
+            inst.set_boolean(&[vr(name)?], &[*value]),
+            &messages,
+        )?;
+    }
+    check(
+        "setup",
+        inst.setup_experiment(tolerance, 0.0, Some(t_end)),
+        &messages,
+    )?;
+    check(
+        "initialisation",
+        inst.enter_initialization_mode(),
+        &messages,
+    )?;
+    check("initialisation", inst.exit_initialization_mode(), &messages)?;
+    let steps = (t_end / h).round() as usize;
+    let first = (record_from / h).round() as usize;
+    let outputs = [vr("p1")?, vr("p2")?, vr("X")?];
+    let mut series = Series {
+        t0: first as f64 * h,
+        dt: h,
+        p1: Vec::with_capacity(steps - first),
+        p2: Vec::with_capacity(steps - first),
+        x: Vec::with_capacity(steps - first),
+    };
+    let mut y = [0.0; 3];
+    for k in 0..steps {
+        if k >= first {
+            check(
+                "reading the outputs",
+                inst.get_real(&outputs, &mut y),
+                &messages,
+            )?;
+            series.p1.push(y[0]);
+            series.p2.push(y[1]);
+            series.x.push(y[2]);
+        }
+        check(
+            &format!("the step at t = {}", k as f64 * h),
+            inst.do_step(k as f64 * h, h),
+            &messages,
+        )?;
+    }
+    Ok(series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The in-process run gives the steady state of MODEL.md section 4 without vibration.
+    #[test]
+    fn a_run_without_vibration_stays_at_the_steady_state() {
+        let s = simulate(&Run::default(), 0.2, 1e-4, 0.1, None).unwrap();
+        let (p1, p2, x) = s.means();
+        assert!((p1 * 1e-5 - 22.744).abs() < 0.0005, "{p1}");
+        assert!((p2 * 1e-5 - 21.902).abs() < 0.0005, "{p2}");
+        assert!((x * 1e3 - 3.0130).abs() < 0.00005, "{x}");
+        assert!(s.p2_amplitude(60.0) < 1e-6);
+    }
+
+    #[test]
+    fn whole_periods_trims_to_an_integer_number_of_periods() {
+        let s = Series {
+            t0: 0.0,
+            dt: 1e-4,
+            p1: vec![0.0; 10_000],
+            p2: vec![0.0; 10_000],
+            x: vec![0.0; 10_000],
+        };
+        assert_eq!(s.whole_periods(60.0), 10_000);
+        let n = s.whole_periods(61.3);
+        let periods = n as f64 * 1e-4 * 61.3;
+        assert!((periods - periods.round()).abs() < 61.3 * 1e-4, "{periods}");
+    }
+}
