@@ -4,6 +4,12 @@
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use vibrating_valve::analysis::identify::{
+    identify, read_pressure_csv, Excitations, IdentifyOptions, PumpExcitation, Threshold,
+};
+use vibrating_valve::analysis::line::{pressure_harmonics, HydraulicLine, Linearisation};
+use vibrating_valve::analysis::pump::{ripple_fundamental, FlowSeries, KinematicPump, PumpKind};
+use vibrating_valve::analysis::spectrum::{pa_to_bar, SpectrumOptions, Window, PA_PER_BAR};
 use vibrating_valve::demo::{self, Case};
 use vibrating_valve::fmi::import::Library;
 use vibrating_valve::model::TABLE3;
@@ -29,9 +35,22 @@ enum Command {
     Xml,
     /// Print the table of variables as Markdown.
     Variables,
+    /// Find and label the lines of a pressure spectrum read from a CSV file (time [s],
+    /// pressure): forcing k f, pump ripple K f_z, intermodulation, shaft n/60, unexplained.
+    Identify(IdentifyArgs),
+    /// The pump's pressure harmonics |p_K| = |q_K| |Z_K| (seed eq. 8-17) at the Table 2
+    /// operating point, for a kinematic ripple model and a lossless line.
+    PumpPulsation(PumpPulsationArgs),
     /// Sweep the frame-vibration frequency: p2 pulsation against frequency, resonance
     /// peaks, the bands above a threshold, and what to change (sensitivities).
     Sweep(SweepArgs),
+    /// Reproduce the paper's studies (Figs. 4-8 and 11-13) as SVG plots and CSV files,
+    /// with a report that checks each claim of MODEL.md section 4.
+    Paper {
+        /// Directory for the figures, the CSV files and report.md.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -234,7 +253,18 @@ fn main() -> ExitCode {
             print!("{}", variables::markdown_table());
             Ok(())
         }
+        Some(Command::Identify(args)) => identify_command(&args),
+        Some(Command::PumpPulsation(args)) => pump_pulsation(&args),
         Some(Command::Sweep(args)) => sweep(&args),
+        Some(Command::Paper { out }) => {
+            vibrating_valve::study::paper::run(&out, true).map(|report| {
+                println!("{report}");
+                println!(
+                    "wrote the figures, their CSV files and report.md to {}",
+                    out.display()
+                );
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -243,4 +273,237 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+#[derive(clap::Args)]
+struct IdentifyArgs {
+    /// CSV file with a header: a time column (time or t, seconds) and a pressure column;
+    /// comma or semicolon delimited.
+    #[arg(long)]
+    csv: PathBuf,
+    /// Name of the pressure column (default: pressure or p, or the other of two columns).
+    #[arg(long)]
+    column: Option<String>,
+    /// Unit of the pressure column: pa or bar.
+    #[arg(long, default_value = "pa")]
+    unit: String,
+    /// Frame vibration frequency f [Hz] (omit if there is none).
+    #[arg(long = "f")]
+    f: Option<f64>,
+    /// Number of displacement elements of the pump.
+    #[arg(long)]
+    z: Option<u32>,
+    /// Pump shaft speed [rpm].
+    #[arg(long)]
+    n: Option<f64>,
+    /// Pump design: vane (or piston; odd z ripples at 2 z n/60) or gear (z n/60).
+    #[arg(long, default_value = "vane")]
+    pump: PumpKind,
+    /// Absolute threshold [Pa]; without it, --relative applies.
+    #[arg(long)]
+    threshold: Option<f64>,
+    /// Threshold as a fraction of the largest line.
+    #[arg(long, default_value_t = 0.01)]
+    relative: f64,
+    /// Window: flattop (amplitudes), hann (frequencies) or rect (bin-centred lines only).
+    #[arg(long, default_value = "flattop")]
+    window: Window,
+    /// Start-up transient to skip [s].
+    #[arg(long, default_value_t = 0.0)]
+    skip: f64,
+    /// Labelling tolerance in frequency bins.
+    #[arg(long, default_value_t = 0.5)]
+    tolerance: f64,
+    /// Highest forcing order k of the sidebands K f_z +- k f.
+    #[arg(long, default_value_t = 3)]
+    sidebands: u32,
+    /// Also write the lines as CSV to this file.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct PumpPulsationArgs {
+    /// Number of displacement elements (vanes, pistons, teeth).
+    #[arg(long, default_value_t = 10)]
+    z: u32,
+    /// Shaft speed [rpm].
+    #[arg(long, default_value_t = 1450.0)]
+    n: f64,
+    /// Ripple model: vane (or piston), gear, or user (with --harmonics).
+    #[arg(long, default_value = "vane")]
+    model: String,
+    /// For --model user: |q_K| / Qmean for K = 1, 2, ..., comma separated.
+    #[arg(long, value_delimiter = ',')]
+    harmonics: Vec<f64>,
+    /// For --model user: ripple fundamental [Hz] (default: that of a vane pump).
+    #[arg(long)]
+    f1: Option<f64>,
+    /// Pressure angle of a gear pump [deg].
+    #[arg(long, default_value_t = 20.0)]
+    pressure_angle: f64,
+    /// Line length L [m].
+    #[arg(long, default_value_t = 1.0)]
+    length: f64,
+    /// Line bore d [m].
+    #[arg(long, default_value_t = 0.01)]
+    diameter: f64,
+    /// Effective bulk modulus B of oil and line [Pa].
+    #[arg(long, default_value_t = 1.5e9)]
+    bulk: f64,
+    /// Throttle linearisation: tangent (R = 2 dp/Q) or secant (R = dp/Q, seed eq. 14).
+    #[arg(long, default_value = "tangent")]
+    linearisation: Linearisation,
+    /// Number of harmonics.
+    #[arg(long, default_value_t = 5)]
+    count: usize,
+}
+
+/// The `identify` command: read, analyse, print the table, optionally write the CSV.
+fn identify_command(a: &IdentifyArgs) -> Result<(), String> {
+    let scale = match a.unit.to_ascii_lowercase().as_str() {
+        "pa" => 1.0,
+        "bar" => PA_PER_BAR,
+        u => return Err(format!("unknown --unit '{u}' (expected pa or bar)")),
+    };
+    if a.z.is_some() && a.n.is_none() {
+        return Err("--z needs the shaft speed --n".into());
+    }
+    let mut series = read_pressure_csv(&a.csv, a.column.as_deref())
+        .map_err(|e| format!("{}: {e}", a.csv.display()))?;
+    for v in &mut series.values {
+        *v *= scale;
+    }
+    let excitations = Excitations {
+        forcing: a.f,
+        pump: a.n.map(|n_rpm| PumpExcitation {
+            n_rpm,
+            z: a.z,
+            kind: a.pump,
+        }),
+    };
+    let options = IdentifyOptions {
+        spectrum: SpectrumOptions {
+            window: a.window,
+            remove_mean: true,
+            skip: a.skip,
+        },
+        threshold: a
+            .threshold
+            .map_or(Threshold::Relative(a.relative), Threshold::Absolute),
+        tolerance_bins: a.tolerance,
+        max_sideband_order: a.sidebands,
+    };
+    let id = identify(&series, &excitations, &options).map_err(|e| e.to_string())?;
+    print!("{}", id.table());
+    if let Some(out) = &a.out {
+        std::fs::write(out, id.to_csv()).map_err(|e| format!("{}: {e}", out.display()))?;
+        println!("\nwrote {}", out.display());
+    }
+    Ok(())
+}
+
+/// The `pump-pulsation` command: seed eq. 8-17 at the Table 2 steady state.
+fn pump_pulsation(a: &PumpPulsationArgs) -> Result<(), String> {
+    let settings = variables::defaults();
+    let params = settings.params;
+    let valve = physics::Valve::new(params);
+    let y = valve
+        .equilibrium(&settings.inputs)
+        .map_err(|e| e.to_string())?;
+    // The throttle drains volume 2 to the tank: its pressure drop is p2.
+    let dp = y[physics::P2];
+    let q_t = valve.throttle_flow(dp);
+    let r = a.linearisation.resistance(dp, q_t);
+    let q_mean = settings.inputs.Q_p;
+    let (flow, model) = match a.model.to_ascii_lowercase().as_str() {
+        "user" => {
+            if a.harmonics.is_empty() {
+                return Err("--model user needs --harmonics q1,q2,... (|q_K| / Qmean)".into());
+            }
+            let f1 =
+                a.f1.unwrap_or_else(|| ripple_fundamental(PumpKind::Vane, a.z, a.n));
+            let given: Vec<(f64, f64)> = a.harmonics.iter().map(|q| (q * q_mean, 0.0)).collect();
+            (
+                FlowSeries::given(q_mean, f1, &given),
+                format!("user-given harmonics, f1 = {f1:.4} Hz"),
+            )
+        }
+        name => {
+            let kind: PumpKind = name.parse()?;
+            let pump = KinematicPump {
+                pressure_angle: a.pressure_angle.to_radians(),
+                ..KinematicPump::new(kind, a.z, a.n, q_mean)
+            };
+            let rule = match kind {
+                PumpKind::Vane if a.z % 2 == 1 => "2 z n/60, odd z",
+                _ => "z n/60",
+            };
+            (
+                pump.harmonics(a.count),
+                format!(
+                    "{kind} pump, z = {}, n = {} rpm, f1 = {:.4} Hz ({rule}), \
+                     delta = (Qmax - Qmin)/Qmean = {:.5}",
+                    a.z,
+                    a.n,
+                    pump.fundamental(),
+                    pump.delta()
+                ),
+            )
+        }
+    };
+    let line = HydraulicLine {
+        length: a.length,
+        diameter: a.diameter,
+        bulk_modulus: a.bulk,
+        density: params.rho,
+    };
+    println!("Pump pulsation at seed Table 2 (seed eq. 8-17): the pump part of the superposition");
+    println!("pump: {model}; Qmean = Q_p = {:.3} L/min", q_mean * 6e4);
+    println!(
+        "load: the throttle at the steady state, dp = p2 = {:.4} bar, Q_t = {:.4} L/min;\n      \
+         R = {:.4e} Pa s/m3 from the {}",
+        pa_to_bar(dp),
+        q_t * 6e4,
+        r,
+        a.linearisation.describe()
+    );
+    println!(
+        "line: L = {} m, d = {} mm, B = {:.3e} Pa, rho = {} kg/m3;\n      \
+         v0 = {:.1} m/s, Zc = {:.4e} Pa s/m3, quarter wavelength at f1 = {:.3} m, \
+         blocked-end resonance v0/(2L) = {:.1} Hz",
+        line.length,
+        line.diameter * 1e3,
+        line.bulk_modulus,
+        line.density,
+        line.wave_speed(),
+        line.characteristic_impedance(),
+        line.quarter_wavelength(flow.fundamental),
+        line.blocked_resonance(1)
+    );
+    println!(
+        "\n{:>3} {:>10} {:>13} {:>13} {:>15} {:>9} {:>11} {:>11}",
+        "K",
+        "f [Hz]",
+        "|q_K| [m3/s]",
+        "|q_K| [L/min]",
+        "|Z_K| [Pa s/m3]",
+        "arg [deg]",
+        "|p_K| [Pa]",
+        "|p_K| [bar]"
+    );
+    for h in pressure_harmonics(&flow, &line, r).iter().take(a.count) {
+        println!(
+            "{:>3} {:>10.3} {:>13.4e} {:>13.5} {:>15.4e} {:>9.2} {:>11.2} {:>11.6}",
+            h.order,
+            h.frequency,
+            h.flow,
+            h.flow * 6e4,
+            h.impedance.norm(),
+            h.impedance.arg().to_degrees(),
+            h.pressure,
+            pa_to_bar(h.pressure)
+        );
+    }
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! Studies of the model: runs of the FMU's own instance code in-process (the same code as
 //! the shared library, without the C boundary), frequency sweeps and their sensitivities.
 
+pub mod paper;
 pub mod sweep;
 
 use crate::analysis::{harmonic_amplitude, mean};
