@@ -324,6 +324,30 @@ impl Valve {
         (jy, ju)
     }
 
+    /// Partial derivatives of the flows `(Q_v, Q_t)` with respect to the state `y` and the
+    /// body displacement `w` (which enters only through the relative opening):
+    /// `([dQ_v/dy, dQ_v/dw], [dQ_t/dy, dQ_t/dw])`, each as `[d/dX, d/dV, d/dp1, d/dp2, d/dw]`.
+    pub fn flow_jacobian(&self, y: &State, w: f64) -> ([f64; 5], [f64; 5]) {
+        let p = &self.params;
+        let (o, do_dX) = self.opening(y[X], w);
+        let A_x = self.orifice_area(o);
+        let dA_dX = 4.0 * p.s_s * o / p.x_m * do_dX;
+        let dA_dw = if p.relative_opening {
+            -self.cos_alpha * dA_dX
+        } else {
+            0.0
+        };
+        let dp = y[P1] - y[P2];
+        let kv = p.C_v * self.sqrt_2_over_rho;
+        let root = reg_root(dp, p.p_reg);
+        let slope = kv * A_x * reg_root_slope(dp, p.p_reg);
+        let dQt_dp2 = p.C_q1 * p.A_a * self.sqrt_2_over_rho * reg_root_slope(y[P2], p.p_reg);
+        (
+            [kv * root * dA_dX, 0.0, slope, -slope, kv * root * dA_dw],
+            [0.0, 0.0, 0.0, dQt_dp2, 0.0],
+        )
+    }
+
     /// The equilibrium `derivatives(y, u) = 0` (so `V = 0`) for constant inputs `u`:
     /// the operating point an instance starts from when `steady_start` is true.
     ///
@@ -639,6 +663,45 @@ mod tests {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn flow_jacobian_matches_central_differences() {
+        for relative_opening in [false, true] {
+            let valve = Valve::new(Params {
+                relative_opening,
+                alpha: 0.2,
+                ..table2()
+            });
+            let y = State::new(3.1e-3, 0.02, 2.3e6, 2.1e6);
+            let w = 1.5e-4;
+            let (jv, jt) = valve.flow_jacobian(&y, w);
+            let steps = [1e-9, 1e-7, 1.0, 1.0, 1e-9];
+            for k in 0..5 {
+                let (mut yp, mut ym, mut wp, mut wm) = (y, y, w, w);
+                if k < 4 {
+                    yp[k] += steps[k];
+                    ym[k] -= steps[k];
+                } else {
+                    wp += steps[k];
+                    wm -= steps[k];
+                }
+                let (a, b) = (valve.flows(&yp, wp), valve.flows(&ym, wm));
+                let fd_v = (a.Q_v - b.Q_v) / (2.0 * steps[k]);
+                let fd_t = (a.Q_t - b.Q_t) / (2.0 * steps[k]);
+                let scale_v = jv.iter().map(|x| x.abs()).fold(0.0, f64::max);
+                assert!(
+                    (fd_v - jv[k]).abs() < 1e-6 * scale_v,
+                    "dQ_v/d{k}: {fd_v} vs {}",
+                    jv[k]
+                );
+                assert!(
+                    (fd_t - jt[k]).abs() < 1e-6 * jt[3].abs(),
+                    "dQ_t/d{k}: {fd_t} vs {}",
+                    jt[k]
+                );
             }
         }
     }
