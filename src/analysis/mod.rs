@@ -1,4 +1,16 @@
 //! Analysis of simulated or measured pressure series.
+//!
+//! - [`spectrum`]: single-sided amplitude spectra with windows and peak interpolation;
+//! - [`identify`]: finding and labelling the lines of a pressure spectrum, and reading a
+//!   measured CSV;
+//! - [`pump`]: the pump's flow ripple as a Fourier series (seed eq. 8-10);
+//! - [`line`]: the input impedance of a long line and the pump's pressure harmonics
+//!   (seed eq. 11-17).
+
+pub mod identify;
+pub mod line;
+pub mod pump;
+pub mod spectrum;
 
 /// The single-sided amplitude and phase of the component at frequency `f` [Hz] of a series
 /// sampled every `dt` seconds, by projection onto `exp(-j 2 pi f t)`:
