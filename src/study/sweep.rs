@@ -243,6 +243,33 @@ pub fn sensitivities(
 /// amplitudes the sweep must agree with it, which checks the time-domain runs against a
 /// frequency-domain solution of the same equations.
 pub fn linear_response(run: &Run, f: f64) -> Result<nalgebra::Complex<f64>, String> {
+    Ok(linearised(run, f, Input::Vibration)?[crate::physics::P2])
+}
+
+/// The hydraulic impedance the pump sees, `(p1 / Q_p, p2 / Q_p)` [Pa s/m3] at `f` [Hz]: the
+/// lumped network of the model (`c_k1` with the leakage, the valve, `c_k2` with the
+/// throttle) linearised at its steady state. Times the ripple's flow harmonic it gives the
+/// pressure harmonic, as seed eq. 17 does with the impedance of a long line.
+pub fn pump_impedance(
+    run: &Run,
+    f: f64,
+) -> Result<(nalgebra::Complex<f64>, nalgebra::Complex<f64>), String> {
+    let x = linearised(run, f, Input::PumpFlow)?;
+    Ok((x[crate::physics::P1], x[crate::physics::P2]))
+}
+
+enum Input {
+    /// The body displacement `w`, with `w_dot = j omega w`.
+    Vibration,
+    PumpFlow,
+}
+
+/// The state response per unit input at `f`, of the model linearised at its steady state.
+fn linearised(
+    run: &Run,
+    f: f64,
+    input: Input,
+) -> Result<nalgebra::SVector<nalgebra::Complex<f64>, 4>, String> {
     use nalgebra::{Complex, SMatrix, SVector};
     let mut s = crate::variables::defaults();
     for (name, value) in &run.reals {
@@ -266,10 +293,16 @@ pub fn linear_response(run: &Run, f: f64) -> Result<nalgebra::Complex<f64>, Stri
     let j = Complex::new(0.0, omega);
     let m: SMatrix<Complex<f64>, 4, 4> =
         SMatrix::<Complex<f64>, 4, 4>::identity() * j - a.map(|x| Complex::new(x, 0.0));
-    let rhs: SVector<Complex<f64>, 4> =
-        b.column(0).map(|x| Complex::new(x, 0.0)) + b.column(1).map(|x| Complex::new(x, 0.0)) * j;
-    let x = m.lu().solve(&rhs).ok_or("singular linearised system")?;
-    Ok(x[crate::physics::P2])
+    let rhs: SVector<Complex<f64>, 4> = match input {
+        Input::Vibration => {
+            b.column(0).map(|x| Complex::new(x, 0.0))
+                + b.column(1).map(|x| Complex::new(x, 0.0)) * j
+        }
+        Input::PumpFlow => b.column(2).map(|x| Complex::new(x, 0.0)),
+    };
+    m.lu()
+        .solve(&rhs)
+        .ok_or_else(|| "singular linearised system".to_owned())
 }
 
 /// The sweep as CSV: `f_Hz,w0_m,p2_amplitude_Pa,p2_mean_Pa`.
@@ -371,6 +404,29 @@ mod tests {
             "{bands:?}"
         );
         assert!((bands[1].1 - 65.0).abs() < 1e-12, "{bands:?}");
+    }
+
+    /// The pump ripple through the network impedance (eq. 17 with the model's own lumped
+    /// impedance) against a time-domain run of the FMU's code driven by the same ripple:
+    /// the p1 and p2 lines at z n/60 agree to 1e-3.
+    #[test]
+    fn the_network_impedance_predicts_the_ripple_of_a_time_domain_run() {
+        let delta = 0.05;
+        let run = Run::default().with("ripple_delta", delta);
+        let f = crate::model::ripple_frequency(10, 1450.0);
+        let s = simulate(&run, 4.0, 1e-5, 1.0, None).unwrap();
+        let n = s.whole_periods(f);
+        let amp = |x: &[f64]| crate::analysis::harmonic_amplitude(&x[x.len() - n..], s.dt, f);
+        let q1 = 0.5 * delta * 1.2e-4;
+        let (z1, z2) = pump_impedance(&Run::default(), f).unwrap();
+        for (name, sim, z) in [("p1", amp(&s.p1), z1), ("p2", amp(&s.p2), z2)] {
+            let predicted = q1 * z.norm();
+            let rel = (sim - predicted).abs() / predicted;
+            assert!(
+                rel < 1e-3,
+                "{name}: time domain {sim} Pa, impedance {predicted} Pa ({rel:e})"
+            );
+        }
     }
 
     /// At a small amplitude (1 micrometre) the time-domain sweep agrees with the
