@@ -6,8 +6,9 @@
 //! goes through [`Instance::log`], prefixed with the name of the FMI function being run.
 
 use crate::model::{self, Excitation, Outputs, Settings, ValveOde};
-use crate::physics::{State, Valve, NOMINAL};
-use crate::solver::{Integrator, SolverError, Tolerances};
+use crate::model_description;
+use crate::physics::{Inputs, Params, State, Valve, NOMINAL};
+use crate::solver::{Integrator, SolverError, Tolerances, DEFAULT_MAX_STEPS};
 use crate::variables::{self, Access, Causality, Variability, Variable};
 
 /// `fmi2Status`, in order of severity.
@@ -709,6 +710,513 @@ impl Instance {
     pub fn last_successful_time(&self) -> f64 {
         self.sim.time
     }
+
+    /// `fmi2GetFMUstate`: a copy of everything `fmi2Reset` restores, the phase included.
+    /// The name, the logger and the enabled log categories belong to the instance, not to
+    /// its state.
+    pub fn fmu_state(&self) -> Simulation {
+        self.sim
+    }
+
+    /// `fmi2SetFMUstate`: continue from `state`, which may come from any instance of this
+    /// FMU.
+    ///
+    /// The phase is restored with the rest. FMI 2.0 (section 2.1.3, `fmi2Error`) names
+    /// `fmi2SetFMUstate` as the way to restart an instance that returned `fmi2Error` from
+    /// a state stored before, which only works if the state brings its phase along; and
+    /// FMPy's `simulate_fmu(..., fmu_state=...)` sets a state on a freshly instantiated
+    /// instance and then calls `fmi2DoStep` without initialising it. Restoring a state taken
+    /// in `StepComplete` therefore lets the importer step on from any phase but `Fatal`.
+    pub fn set_fmu_state(&mut self, state: &Simulation) -> Outcome {
+        self.sim = *state;
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2SerializeFMUstate`: `state` in the format of [`serialized`].
+    pub fn serialize_fmu_state(&self, state: &Simulation) -> Vec<u8> {
+        serialized::write(state, &model_description::guid())
+    }
+
+    /// `fmi2DeSerializeFMUstate`: the state `bytes` hold, or an error that says what is wrong
+    /// with them.
+    pub fn deserialize_fmu_state(&self, bytes: &[u8]) -> Result<Simulation, Status> {
+        serialized::read(bytes, &model_description::guid())
+            .map_err(|why| self.fail(Status::Error, &format!("serializedState {why}")))
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The serialized FMU state.
+
+/// The payload of a serialized FMU state: every field of [`Simulation`], in declaration
+/// order, written out one by one in little-endian (`f64` and `u64` as 8 bytes, `i32` as an
+/// `i64`, a flag or a code as one byte). `valve` and `excitation` are not written: they are
+/// functions of `settings` (`Valve::new(settings.params)`, `Excitation::new(&settings)`,
+/// kept so by `Instance::apply`) and are computed again when the state is read.
+///
+/// ```text
+/// offset  bytes  field
+///      0      1  phase: 0 Instantiated, 1 InitializationMode, 2 StepComplete,
+///                3 StepFailed, 4 Terminated, 5 Error (Fatal is never stored)
+///      1    160  settings.params: m, d_t, l, s_s, x_m, x_p, h, mu, rho, zeta, c, a_p1,
+///                c_k1, c_k2, alpha, F_M, C_q1, A_a, C_v, p_reg (f64 each)
+///    161      1  settings.params.relative_opening (0 or 1)
+///    162     24  settings.inputs: w, w_dot, Q_p (f64 each)
+///    186     16  settings.w0, settings.f_w (f64)
+///    202      8  settings.z (i64)
+///    210     16  settings.n_p, settings.ripple_delta (f64)
+///    226      1  settings.steady_start (0 or 1)
+///    227     24  settings.X_start, p1_start, p2_start (f64)
+///    251     32  y: X, V, p1, p2 (f64)
+///    283      8  time (f64)
+///    291      8  start_time (f64)
+///    299      9  stop_time: 0 or 1 (defined), then the value (f64, 0 when undefined)
+///    308      8  tolerance (f64)
+///    316    243  integrator (Integrator::encode, src/solver.rs)
+///    559      1  changed_since_step (0 or 1)
+///    560      1  initial_state_stale (0 or 1)
+///    561         end
+/// ```
+pub const PAYLOAD_LEN: usize = 561;
+
+impl Simulation {
+    /// Append the payload (see [`PAYLOAD_LEN`]) to `out`.
+    #[allow(non_snake_case)]
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        let f = |out: &mut Vec<u8>, x: f64| out.extend_from_slice(&x.to_le_bytes());
+        let flag = |out: &mut Vec<u8>, b: bool| out.push(u8::from(b));
+        // The destructurings name every field, so that a new one cannot be forgotten here.
+        let Simulation {
+            phase,
+            settings,
+            valve: _,
+            excitation: _,
+            y,
+            time,
+            start_time,
+            stop_time,
+            tolerance,
+            integrator,
+            changed_since_step,
+            initial_state_stale,
+        } = *self;
+        let Settings {
+            params,
+            inputs,
+            w0,
+            f_w,
+            z,
+            n_p,
+            ripple_delta,
+            steady_start,
+            X_start,
+            p1_start,
+            p2_start,
+        } = settings;
+        let Params {
+            m,
+            d_t,
+            l,
+            s_s,
+            x_m,
+            x_p,
+            h,
+            mu,
+            rho,
+            zeta,
+            c,
+            a_p1,
+            c_k1,
+            c_k2,
+            alpha,
+            F_M,
+            C_q1,
+            A_a,
+            C_v,
+            p_reg,
+            relative_opening,
+        } = params;
+        let Inputs { w, w_dot, Q_p } = inputs;
+        out.push(phase_code(phase));
+        for x in [
+            m, d_t, l, s_s, x_m, x_p, h, mu, rho, zeta, c, a_p1, c_k1, c_k2, alpha, F_M, C_q1, A_a,
+            C_v, p_reg,
+        ] {
+            f(out, x);
+        }
+        flag(out, relative_opening);
+        for x in [w, w_dot, Q_p, w0, f_w] {
+            f(out, x);
+        }
+        out.extend_from_slice(&i64::from(z).to_le_bytes());
+        f(out, n_p);
+        f(out, ripple_delta);
+        flag(out, steady_start);
+        for x in [X_start, p1_start, p2_start] {
+            f(out, x);
+        }
+        for x in y.iter() {
+            f(out, *x);
+        }
+        f(out, time);
+        f(out, start_time);
+        flag(out, stop_time.is_some());
+        f(out, stop_time.unwrap_or(0.0));
+        f(out, tolerance);
+        integrator.encode(out);
+        flag(out, changed_since_step);
+        flag(out, initial_state_stale);
+    }
+
+    /// Read a payload written by [`Simulation::encode`], which must fill `bytes` exactly,
+    /// and check it: every setting must be one `fmi2SetReal`/`fmi2SetInteger` would accept,
+    /// every state, time and tolerance finite and in range.
+    #[allow(non_snake_case)]
+    pub fn decode(bytes: &[u8]) -> Result<Simulation, String> {
+        let mut r = Reader { rest: bytes };
+        let phase = match r.byte("phase")? {
+            0 => Instantiated,
+            1 => InitializationMode,
+            2 => StepComplete,
+            3 => StepFailed,
+            4 => Terminated,
+            5 => Error,
+            code => {
+                return Err(format!(
+                    "phase code {code} is not a phase an FMU state holds"
+                ))
+            }
+        };
+        let params = Params {
+            m: r.f64("m")?,
+            d_t: r.f64("d_t")?,
+            l: r.f64("l")?,
+            s_s: r.f64("s_s")?,
+            x_m: r.f64("x_m")?,
+            x_p: r.f64("x_p")?,
+            h: r.f64("h")?,
+            mu: r.f64("mu")?,
+            rho: r.f64("rho")?,
+            zeta: r.f64("zeta")?,
+            c: r.f64("c")?,
+            a_p1: r.f64("a_p1")?,
+            c_k1: r.f64("c_k1")?,
+            c_k2: r.f64("c_k2")?,
+            alpha: r.f64("alpha")?,
+            F_M: r.f64("F_M")?,
+            C_q1: r.f64("C_q1")?,
+            A_a: r.f64("A_a")?,
+            C_v: r.f64("C_v")?,
+            p_reg: r.f64("p_reg")?,
+            relative_opening: r.flag("relative_opening")?,
+        };
+        let inputs = Inputs {
+            w: r.f64("w")?,
+            w_dot: r.f64("w_dot")?,
+            Q_p: r.f64("Q_p")?,
+        };
+        let settings = Settings {
+            params,
+            inputs,
+            w0: r.f64("w0")?,
+            f_w: r.f64("f_w")?,
+            z: {
+                let z = r.i64("z")?;
+                i32::try_from(z).map_err(|_| format!("\"z\" = {z} is not a 32-bit integer"))?
+            },
+            n_p: r.f64("n_p")?,
+            ripple_delta: r.f64("ripple_delta")?,
+            steady_start: r.flag("steady_start")?,
+            X_start: r.f64("X_start")?,
+            p1_start: r.f64("p1_start")?,
+            p2_start: r.f64("p2_start")?,
+        };
+        check_settings(&settings)?;
+        let mut y = State::zeros();
+        for (x, name) in y.iter_mut().zip(["X", "V", "p1", "p2"]) {
+            *x = r.f64(name)?;
+            if !x.is_finite() {
+                return Err(format!("the state {name} = {x} is not finite"));
+            }
+        }
+        let time = r.f64("time")?;
+        let start_time = r.f64("start_time")?;
+        let stop_defined = r.flag("stop_time defined")?;
+        let stop = r.f64("stop_time")?;
+        let tolerance = r.f64("tolerance")?;
+        if !(start_time.is_finite() && time.is_finite() && time >= start_time) {
+            return Err(format!(
+                "time = {time}, start time = {start_time}: both must be finite, time >= start time"
+            ));
+        }
+        let stop_time = if stop_defined {
+            if !(stop.is_finite() && stop >= start_time) {
+                return Err(format!(
+                    "stop time = {stop}: must be finite and >= start time = {start_time}"
+                ));
+            }
+            Some(stop)
+        } else if stop != 0.0 {
+            return Err(format!("undefined stop time stored as {stop}, not 0"));
+        } else {
+            None
+        };
+        if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
+            return Err(format!("tolerance = {tolerance}: must be in (0, 1)"));
+        }
+        let integrator = {
+            let mut rest = r.rest;
+            let integrator = Integrator::<4>::decode(&mut rest)?;
+            r.rest = rest;
+            integrator
+        };
+        let tol = integrator.tolerances();
+        if !(tol.rtol > 0.0 && tol.rtol < 1.0) || tol != tolerances(tol.rtol) {
+            return Err(format!(
+                "solver tolerances rtol = {}, atol = {:?}: rtol must be in (0, 1) and atol \
+                 rtol times the nominal magnitudes",
+                tol.rtol,
+                tol.atol.as_slice()
+            ));
+        }
+        // The instance never limits the steps or forces a method, so a state that does is
+        // not one it wrote (and a huge step limit could make a step run for ever).
+        let mut configured_here = integrator;
+        configured_here.set_max_steps(DEFAULT_MAX_STEPS);
+        configured_here.force_method(None);
+        if configured_here != integrator {
+            return Err(
+                "solver configuration (step limit, forced method) is not this FMU's".into(),
+            );
+        }
+        let changed_since_step = r.flag("changed_since_step")?;
+        let initial_state_stale = r.flag("initial_state_stale")?;
+        if !r.rest.is_empty() {
+            return Err(format!(
+                "{} byte(s) follow the last field of the payload",
+                r.rest.len()
+            ));
+        }
+        Ok(Simulation {
+            phase,
+            settings,
+            valve: Valve::new(settings.params),
+            excitation: Excitation::new(&settings),
+            y,
+            time,
+            start_time,
+            stop_time,
+            tolerance,
+            integrator,
+            changed_since_step,
+            initial_state_stale,
+        })
+    }
+}
+
+fn phase_code(p: Phase) -> u8 {
+    match p {
+        Instantiated => 0,
+        InitializationMode => 1,
+        StepComplete => 2,
+        StepFailed => 3,
+        Terminated => 4,
+        Error => 5,
+        // Not reachable: no FMU-state function may be called in Fatal.
+        Fatal => 6,
+    }
+}
+
+/// Every setting must be a value the setters accept: finite, and in the variable's range.
+fn check_settings(s: &Settings) -> Result<(), String> {
+    let outputs = Outputs::default();
+    for (vr, v) in variables::VARIABLES.iter().enumerate() {
+        if v.causality == Causality::Output {
+            continue;
+        }
+        let (value, text) = match v.access {
+            Access::Real { get, .. } => {
+                let x = get(s, &outputs);
+                if !x.is_finite() {
+                    return Err(format!("\"{}\" (vr {vr}) = {x} is not finite", v.name));
+                }
+                (x, format!("{x:e}"))
+            }
+            Access::Integer { get, .. } => (f64::from(get(s)), get(s).to_string()),
+            Access::Boolean { .. } => continue,
+        };
+        if !v.range.admits(value) {
+            return Err(format!(
+                "\"{}\" (vr {vr}) = {text}: must be {}",
+                v.name,
+                v.range.describe()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads little-endian fields off the front of a byte slice.
+struct Reader<'a> {
+    rest: &'a [u8],
+}
+
+impl<'a> Reader<'a> {
+    fn take<const K: usize>(&mut self, what: &str) -> Result<[u8; K], String> {
+        if self.rest.len() < K {
+            return Err(format!("payload ends inside the field {what}"));
+        }
+        let (head, rest) = self.rest.split_at(K);
+        self.rest = rest;
+        Ok(head.try_into().expect("split_at gave K bytes"))
+    }
+
+    fn byte(&mut self, what: &str) -> Result<u8, String> {
+        Ok(self.take::<1>(what)?[0])
+    }
+
+    fn flag(&mut self, what: &str) -> Result<bool, String> {
+        match self.byte(what)? {
+            0 => Ok(false),
+            1 => Ok(true),
+            b => Err(format!("the flag {what} is {b}, not 0 or 1")),
+        }
+    }
+
+    fn f64(&mut self, what: &str) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(what)?))
+    }
+
+    fn i64(&mut self, what: &str) -> Result<i64, String> {
+        Ok(i64::from_le_bytes(self.take(what)?))
+    }
+}
+
+/// The serialized FMU state of `fmi2SerializeFMUstate`: versioned, fixed little-endian,
+/// tied to the GUID of the FMU that wrote it, and closed by a checksum. With `g` the length
+/// of the GUID and `n` that of the payload ([`PAYLOAD_LEN`]):
+///
+/// ```text
+/// offset     bytes  field
+///      0         8  magic "VVSTATE\0"
+///      8         4  format version (u32), 1
+///     12         4  g (u32)
+///     16         g  the GUID of the FMU that wrote it, ASCII (38 bytes)
+///   16+g         8  n (u64)
+///   24+g         n  the payload: the Simulation, field by field (Simulation::encode)
+/// 24+g+n         8  FNV-1a 64 of bytes 0 .. 24+g+n (u64)
+/// ```
+///
+/// `FORMAT_VERSION` changes whenever the payload's layout does (a test pins its length).
+/// Reading checks, in this order, the magic (foreign bytes), the version, the lengths
+/// (truncation), the checksum (corruption), the GUID (a state of another FMU or of
+/// another version of this one), then every payload field.
+pub mod serialized {
+    use super::Simulation;
+
+    pub const MAGIC: [u8; 8] = *b"VVSTATE\0";
+    pub const FORMAT_VERSION: u32 = 1;
+    /// Magic, version and GUID length: what must be there to know the rest of the layout.
+    const FIXED_HEAD: usize = 16;
+
+    /// FNV-1a, 64 bits (Fowler, Noll, Vo). Every step is a bijection of the running hash,
+    /// so a change of any single byte always changes the result.
+    pub fn fnv1a64(bytes: &[u8]) -> u64 {
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
+    pub fn write(state: &Simulation, guid: &str) -> Vec<u8> {
+        let mut payload = Vec::with_capacity(super::PAYLOAD_LEN);
+        state.encode(&mut payload);
+        let mut out = Vec::with_capacity(FIXED_HEAD + guid.len() + 16 + payload.len());
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
+        out.extend_from_slice(guid.as_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&payload);
+        let sum = fnv1a64(&out);
+        out.extend_from_slice(&sum.to_le_bytes());
+        out
+    }
+
+    /// The state in `bytes`, or what is wrong with them (a phrase that follows
+    /// "serializedState"). Zero bytes after the end are accepted: they are the rest of a
+    /// buffer larger than needed, which `fmi2SerializeFMUstate` zero-fills.
+    pub fn read(bytes: &[u8], guid: &str) -> Result<Simulation, String> {
+        let size = bytes.len();
+        let truncated = |needed: usize| {
+            format!("is truncated: {size} bytes, where a serialized state of this FMU has {needed}")
+        };
+        if size < MAGIC.len() {
+            return Err(if MAGIC.starts_with(bytes) {
+                truncated(MAGIC.len())
+            } else {
+                foreign()
+            });
+        }
+        if bytes[..MAGIC.len()] != MAGIC {
+            return Err(foreign());
+        }
+        if size < FIXED_HEAD {
+            return Err(truncated(FIXED_HEAD));
+        }
+        let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4"));
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(format!(
+                "has format version {version}; this FMU reads format version {FORMAT_VERSION}"
+            ));
+        }
+        let g = u32_at(12) as usize;
+        let payload_at = FIXED_HEAD + g + 8;
+        if size < payload_at {
+            return Err(truncated(payload_at));
+        }
+        let n = u64::from_le_bytes(bytes[FIXED_HEAD + g..payload_at].try_into().expect("8"));
+        let total = usize::try_from(n)
+            .ok()
+            .and_then(|n| payload_at.checked_add(n)?.checked_add(8))
+            .ok_or_else(|| format!("announces an impossible payload length of {n} bytes"))?;
+        if size < total {
+            return Err(truncated(total));
+        }
+        if let Some(k) = bytes[total..].iter().position(|b| *b != 0) {
+            return Err(format!(
+                "has {} bytes after its end at byte {total}, and byte {} of them is not zero \
+                 padding (a wrong size, or two states run together?)",
+                size - total,
+                k
+            ));
+        }
+        let sum_at = total - 8;
+        let stored = u64::from_le_bytes(bytes[sum_at..total].try_into().expect("8"));
+        let computed = fnv1a64(&bytes[..sum_at]);
+        if stored != computed {
+            return Err(format!(
+                "is corrupted: its checksum is {stored:#018x}, but its bytes give {computed:#018x}"
+            ));
+        }
+        let theirs = &bytes[FIXED_HEAD..FIXED_HEAD + g];
+        if theirs != guid.as_bytes() {
+            return Err(format!(
+                "was written by the FMU with GUID \"{}\", not by this FMU (GUID \"{guid}\")",
+                String::from_utf8_lossy(theirs).escape_default()
+            ));
+        }
+        Simulation::decode(&bytes[payload_at..sum_at])
+            .map_err(|why| format!("holds a bad value: {why}"))
+    }
+
+    fn foreign() -> String {
+        format!(
+            "is not a serialized state of this FMU: it does not start with the magic \"{}\" \
+             (foreign bytes)",
+            MAGIC.escape_ascii()
+        )
+    }
 }
 
 fn step_failure(e: SolverError, t: f64, h: f64) -> String {
@@ -723,5 +1231,90 @@ pub fn tolerances(rtol: f64) -> Tolerances<4> {
     Tolerances {
         rtol,
         atol: State::from_iterator(NOMINAL.iter().map(|n| rtol * n)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quiet(name: &str) -> Instance {
+        Instance::new(name, Box::new(|_, _, _| {}), false)
+    }
+
+    /// An instance of the 60 Hz case after `n` steps of 1e-4 s.
+    fn stepped(n: usize) -> Instance {
+        let mut i = quiet("stepped");
+        let (w0, f_w) = (
+            variables::by_name("w0").unwrap().0,
+            variables::by_name("f_w").unwrap().0,
+        );
+        i.set_real(&[w0, f_w], &[0.58e-3, 60.0]).unwrap();
+        i.setup_experiment(Some(1e-7), 0.0, Some(2.0)).unwrap();
+        i.enter_initialization_mode().unwrap();
+        i.exit_initialization_mode().unwrap();
+        let mut t = 0.0;
+        for _ in 0..n {
+            i.do_step(t, 1e-4).unwrap();
+            t += 1e-4;
+        }
+        i
+    }
+
+    #[test]
+    fn the_payload_round_trips_every_field_and_has_the_documented_length() {
+        for sim in [Simulation::new(), stepped(0).sim, stepped(300).sim] {
+            let mut bytes = Vec::new();
+            sim.encode(&mut bytes);
+            assert_eq!(
+                bytes.len(),
+                PAYLOAD_LEN,
+                "the payload's layout changed: update the table at PAYLOAD_LEN and bump \
+                 serialized::FORMAT_VERSION"
+            );
+            // PartialEq compares every field, valve and excitation included, so this also
+            // checks that they are the functions of the settings decode recomputes.
+            assert_eq!(Simulation::decode(&bytes).unwrap(), sim);
+        }
+    }
+
+    #[test]
+    fn the_serialized_form_round_trips_and_checks_its_frame() {
+        let guid = model_description::guid();
+        let sim = stepped(10).sim;
+        let bytes = serialized::write(&sim, &guid);
+        assert_eq!(bytes.len(), 16 + guid.len() + 8 + PAYLOAD_LEN + 8);
+        assert_eq!(serialized::read(&bytes, &guid).unwrap(), sim);
+        let other = guid.replace('-', "_");
+        assert!(serialized::read(&bytes, &other)
+            .unwrap_err()
+            .contains("was written by the FMU with GUID"));
+        for n in 0..bytes.len() {
+            assert!(serialized::read(&bytes[..n], &guid)
+                .unwrap_err()
+                .starts_with("is truncated"));
+        }
+    }
+
+    #[test]
+    fn fnv1a64_has_the_published_test_vectors() {
+        // From the FNV reference (Fowler, Noll, Vo): "" and "a".
+        assert_eq!(serialized::fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(serialized::fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(serialized::fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn a_restored_state_continues_bit_for_bit_and_brings_its_phase() {
+        let mut a = stepped(200);
+        let saved = a.fmu_state();
+        let t = a.time();
+        a.do_step(t, 1e-4).unwrap();
+        let ahead = *a.state();
+        a.terminate().unwrap();
+        a.set_fmu_state(&saved).unwrap();
+        assert_eq!(a.phase(), StepComplete);
+        a.do_step(t, 1e-4).unwrap();
+        assert_eq!(*a.state(), ahead);
     }
 }

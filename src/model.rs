@@ -88,6 +88,7 @@ impl Excitation {
         let (vibrates, ripples) = (self.vibrates(), self.ripples());
         StepExcitation {
             t0,
+            slopes: Inputs::default(),
             vibration: Oscillator::at(if vibrates { self.omega_w } else { 0.0 }, t0),
             ripple: Oscillator::at(if ripples { self.omega_z } else { 0.0 }, t0),
             w0: if vibrates { self.w0 } else { 0.0 },
@@ -152,6 +153,9 @@ impl Oscillator {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepExcitation {
     t0: f64,
+    /// Slopes of the importer's inputs over the step (`fmi2SetRealInputDerivatives`,
+    /// order 1): the inputs ramp as `u + slope (t - t0)` instead of being held.
+    slopes: Inputs,
     vibration: Oscillator,
     ripple: Oscillator,
     /// 0 when the vibration is off.
@@ -161,10 +165,23 @@ pub struct StepExcitation {
 }
 
 impl StepExcitation {
-    /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
+    /// The same step with the importer's inputs ramping at `slopes` from `t0` on.
+    pub fn with_input_slopes(mut self, slopes: Inputs) -> Self {
+        self.slopes = slopes;
+        self
+    }
+
+    /// The inputs the valve sees at time `t`: the importer's (ramped by their slopes) plus
+    /// the built-in excitation.
     #[inline(always)]
     pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
         let mut total = *u;
+        if self.slopes != Inputs::default() {
+            let dt = t - self.t0;
+            total.w += self.slopes.w * dt;
+            total.w_dot += self.slopes.w_dot * dt;
+            total.Q_p += self.slopes.Q_p * dt;
+        }
         if self.w0 != 0.0 {
             let (s, c) = self.vibration.sin_cos(t - self.t0);
             total.w += self.w0 * s;
@@ -180,17 +197,21 @@ impl StepExcitation {
     /// d(w, w_dot, Q_p)/dt of the built-in excitation at time `t` (the importer's inputs
     /// are constant over a step).
     pub fn input_rates(&self, t: f64, u: &Inputs) -> Vector3<f64> {
-        let mut rates = Vector3::zeros();
+        let mut rates = Vector3::new(self.slopes.w, self.slopes.w_dot, self.slopes.Q_p);
         if self.w0 != 0.0 {
             let omega = self.vibration.omega;
             let (s, c) = self.vibration.sin_cos(t - self.t0);
-            rates[0] = self.w0 * omega * c;
-            rates[1] = -self.w0 * omega * omega * s;
+            rates[0] += self.w0 * omega * c;
+            rates[1] -= self.w0 * omega * omega * s;
         }
         if self.ripple_amplitude != 0.0 {
             let omega = self.ripple.omega;
             let (_, c) = self.ripple.sin_cos(t - self.t0);
-            rates[2] = u.Q_p * self.ripple_amplitude * omega * c;
+            // The ripple multiplies the (ramped) pump flow.
+            let q = u.Q_p + self.slopes.Q_p * (t - self.t0);
+            let (s, _) = self.ripple.sin_cos(t - self.t0);
+            rates[2] = rates[2] * (1.0 + self.ripple_amplitude * s)
+                + q * self.ripple_amplitude * omega * c;
         }
         rates
     }

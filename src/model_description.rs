@@ -68,8 +68,8 @@ fn document(guid: &str) -> io::Result<Vec<u8>> {
                     ("canRunAsynchronuously", "false"),
                     ("canBeInstantiatedOnlyOncePerProcess", "false"),
                     ("canNotUseMemoryManagementFunctions", "true"),
-                    ("canGetAndSetFMUstate", "false"),
-                    ("canSerializeFMUstate", "false"),
+                    ("canGetAndSetFMUstate", "true"),
+                    ("canSerializeFMUstate", "true"),
                     ("providesDirectionalDerivative", "false"),
                 ])
                 .write_empty()?;

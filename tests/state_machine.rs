@@ -1,7 +1,8 @@
 //! The FMI 2.0 Co-Simulation state machine (FMI 2.0.5 section 4.2.4) as an importer meets
 //! it: calls in a state where they are not allowed are refused with fmi2Error and a
 //! message naming the function and the state; a NULL instance is refused by every function
-//! that takes one; the optional functions the FMU does not provide say so.
+//! that takes one; the optional functions the FMU does not provide say so (the FMU-state
+//! functions, which it provides, are tested in fmu_state.rs).
 //!
 //! The illegal calls go through the raw function pointers of the loaded library.
 
@@ -82,7 +83,13 @@ fn call(c: fmi2Component, function: &str) -> fmi2Status {
             "fmi2SetInteger" => (fns.fmi2SetInteger)(c, &z, 1, [10].as_ptr()),
             "fmi2SetBoolean" => (fns.fmi2SetBoolean)(c, &steady, 1, [fmi2True].as_ptr()),
             "fmi2SetString" => (fns.fmi2SetString)(c, &p1, 1, [x].as_ptr()),
-            "fmi2GetFMUstate" => (fns.fmi2GetFMUstate)(c, &mut state),
+            "fmi2GetFMUstate" => {
+                let st = (fns.fmi2GetFMUstate)(c, &mut state);
+                if !state.is_null() {
+                    (fns.fmi2FreeFMUstate)(c, &mut state);
+                }
+                st
+            }
             "fmi2SetFMUstate" => (fns.fmi2SetFMUstate)(c, state),
             "fmi2FreeFMUstate" => (fns.fmi2FreeFMUstate)(c, &mut state),
             "fmi2SerializedFMUstateSize" => (fns.fmi2SerializedFMUstateSize)(c, state, &mut size),
@@ -453,37 +460,7 @@ fn a_null_instance_is_refused_by_every_function_and_free_of_null_is_a_no_op() {
 
 #[test]
 fn the_optional_functions_this_fmu_lacks_say_which_capability_flag_is_false() {
-    let cases: [(&str, &str, State); 9] = [
-        (
-            "fmi2GetFMUstate",
-            "canGetAndSetFMUstate",
-            State::StepComplete,
-        ),
-        (
-            "fmi2SetFMUstate",
-            "canGetAndSetFMUstate",
-            State::StepComplete,
-        ),
-        (
-            "fmi2FreeFMUstate",
-            "canGetAndSetFMUstate",
-            State::Instantiated,
-        ),
-        (
-            "fmi2SerializedFMUstateSize",
-            "canSerializeFMUstate",
-            State::StepComplete,
-        ),
-        (
-            "fmi2SerializeFMUstate",
-            "canSerializeFMUstate",
-            State::StepComplete,
-        ),
-        (
-            "fmi2DeSerializeFMUstate",
-            "canSerializeFMUstate",
-            State::Instantiated,
-        ),
+    let cases: [(&str, &str, State); 3] = [
         (
             "fmi2GetDirectionalDerivative",
             "providesDirectionalDerivative",

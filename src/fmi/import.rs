@@ -396,6 +396,111 @@ impl<'a> Slave<'a> {
     }
 }
 
+/// An FMU state made by [`Slave::get_fmu_state`] or [`Slave::deserialize_fmu_state`],
+/// freed through the instance that made it when dropped (or by [`FmuState::free`]).
+pub struct FmuState<'s> {
+    owner: &'s Slave<'s>,
+    ptr: fmi2FMUstate,
+}
+
+impl FmuState<'_> {
+    /// The opaque pointer, for tests of illegal calls.
+    pub fn raw(&self) -> fmi2FMUstate {
+        self.ptr
+    }
+
+    /// `fmi2FreeFMUstate`, returning its status.
+    pub fn free(mut self) -> fmi2Status {
+        // The FMU sets the pointer to NULL on success; drop then has nothing to free.
+        self.owner.free_fmu_state_ptr(&mut self.ptr)
+    }
+}
+
+impl Drop for FmuState<'_> {
+    fn drop(&mut self) {
+        if !self.ptr.is_null() {
+            self.owner.free_fmu_state_ptr(&mut self.ptr);
+        }
+    }
+}
+
+impl<'a> Slave<'a> {
+    /// `fmi2GetFMUstate` into a new state.
+    pub fn get_fmu_state(&self) -> Result<FmuState<'_>, fmi2Status> {
+        let mut ptr: fmi2FMUstate = std::ptr::null_mut();
+        // SAFETY: self.c is live; ptr is one writable, NULL fmi2FMUstate.
+        let s = unsafe { (self.lib.fns.fmi2GetFMUstate)(self.c, &mut ptr) };
+        if s == fmi2OK && !ptr.is_null() {
+            Ok(FmuState { owner: self, ptr })
+        } else {
+            Err(s)
+        }
+    }
+
+    /// `fmi2GetFMUstate` into an existing state, which the FMU overwrites in place.
+    pub fn update_fmu_state(&self, state: &mut FmuState) -> fmi2Status {
+        // SAFETY: self.c is live; state.ptr is a live state of the same library.
+        unsafe { (self.lib.fns.fmi2GetFMUstate)(self.c, &mut state.ptr) }
+    }
+
+    /// `fmi2SetFMUstate`; the state may come from another instance of the same library.
+    pub fn set_fmu_state(&self, state: &FmuState) -> fmi2Status {
+        // SAFETY: self.c is live; state.ptr is a live state of the same library.
+        unsafe { (self.lib.fns.fmi2SetFMUstate)(self.c, state.ptr) }
+    }
+
+    /// `fmi2SerializedFMUstateSize` and `fmi2SerializeFMUstate`.
+    pub fn serialize_fmu_state(&self, state: &FmuState) -> Result<Vec<u8>, fmi2Status> {
+        let mut size = 0usize;
+        // SAFETY: self.c is live; state.ptr is a live state; size is one writable size_t.
+        let s = unsafe { (self.lib.fns.fmi2SerializedFMUstateSize)(self.c, state.ptr, &mut size) };
+        if s != fmi2OK {
+            return Err(s);
+        }
+        let mut bytes = vec![0u8; size];
+        // SAFETY: bytes has size writable bytes.
+        let s = unsafe {
+            (self.lib.fns.fmi2SerializeFMUstate)(
+                self.c,
+                state.ptr,
+                bytes.as_mut_ptr() as *mut fmi2Byte,
+                size,
+            )
+        };
+        if s == fmi2OK {
+            Ok(bytes)
+        } else {
+            Err(s)
+        }
+    }
+
+    /// `fmi2DeSerializeFMUstate` into a new state.
+    pub fn deserialize_fmu_state(&self, bytes: &[u8]) -> Result<FmuState<'_>, fmi2Status> {
+        let mut ptr: fmi2FMUstate = std::ptr::null_mut();
+        // SAFETY: self.c is live; bytes has bytes.len() readable bytes; ptr is one
+        // writable, NULL fmi2FMUstate.
+        let s = unsafe {
+            (self.lib.fns.fmi2DeSerializeFMUstate)(
+                self.c,
+                bytes.as_ptr() as *const fmi2Byte,
+                bytes.len(),
+                &mut ptr,
+            )
+        };
+        if s == fmi2OK && !ptr.is_null() {
+            Ok(FmuState { owner: self, ptr })
+        } else {
+            Err(s)
+        }
+    }
+
+    fn free_fmu_state_ptr(&self, ptr: &mut fmi2FMUstate) -> fmi2Status {
+        // SAFETY: self.c is live; *ptr is NULL or a live state of the same library, which
+        // the FMU frees and sets to NULL.
+        unsafe { (self.lib.fns.fmi2FreeFMUstate)(self.c, ptr) }
+    }
+}
+
 impl Drop for Slave<'_> {
     fn drop(&mut self) {
         // SAFETY: self.c is live and freed only here.

@@ -11,7 +11,7 @@
 
 pub mod import;
 
-use crate::instance::{allowed, Allowed, Category, Instance, Outcome, Status};
+use crate::instance::{allowed, Allowed, Category, Instance, Outcome, Simulation, Status};
 use crate::model_description;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -595,88 +595,227 @@ pub unsafe extern "C" fn fmi2SetString(
 }
 
 // ---------------------------------------------------------------------------------------
-// FMU state, directional derivatives and input/output derivatives: not provided yet, and
-// the capability flags of the modelDescription.xml say so.
+// FMU state (FMI 2.0.5 section 2.1.8).
+
+/// What an `fmi2FMUstate` points to: a heap copy of an instance's [`Simulation`] (made by
+/// `Box::into_raw`), behind a tag. Any instance of this library may set, serialize or free
+/// it. The tag lets the functions refuse, with a message, the likeliest misuse of the
+/// opaque pointer (a state of another FMU loaded in the same process, or one this library
+/// freed already) instead of reading it as a state.
+#[repr(C)]
+struct FmuState {
+    tag: u64,
+    sim: Simulation,
+}
+
+/// "VVFMUst1" read as a little-endian u64.
+const STATE_TAG: u64 = u64::from_le_bytes(*b"VVFMUst1");
+
+/// The state `p` points to; `name` is the argument's name for messages.
+///
+/// # Safety
+/// A non-NULL `p` is, by the FMI contract, a state this library made and has not freed.
+unsafe fn fmu_state<'a>(
+    i: &Instance,
+    p: fmi2FMUstate,
+    name: &str,
+) -> Result<&'a mut FmuState, Status> {
+    if p.is_null() {
+        return Err(i.fail(Status::Error, &format!("argument {name} is NULL")));
+    }
+    let not_ours = || {
+        i.fail(
+            Status::Error,
+            &format!(
+                "{name} does not point to an FMU state of this FMU (one made by its \
+                 fmi2GetFMUstate or fmi2DeSerializeFMUstate and not freed since)"
+            ),
+        )
+    };
+    if !(p as *const FmuState).is_aligned() {
+        return Err(not_ours());
+    }
+    // SAFETY: p is non-NULL and aligned, and by the caller's contract points to an
+    // FmuState, whose first field (repr(C)) is the u64 tag. Reading only the tag before
+    // trusting the rest turns a contract violation into an error in the usual cases.
+    let tag = unsafe { std::ptr::read(p as *const u64) };
+    if tag != STATE_TAG {
+        return Err(not_ours());
+    }
+    // SAFETY: the tag says p is a live FmuState from Box::into_raw below, and the importer
+    // does not use it from two threads at once.
+    Ok(unsafe { &mut *(p as *mut FmuState) })
+}
+
+/// A new state holding `sim`, as the opaque pointer handed to the importer.
+fn new_fmu_state(sim: Simulation) -> fmi2FMUstate {
+    Box::into_raw(Box::new(FmuState {
+        tag: STATE_TAG,
+        sim,
+    })) as fmi2FMUstate
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `FMUstate` is NULL or points to a writable
+/// `fmi2FMUstate` that is NULL or a state of this library.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(c, "fmi2GetFMUstate", allowed::FMU_STATE, |i| {
+        let slot = out(i, FMUstate, "FMUstate")?;
+        if slot.is_null() {
+            *slot = new_fmu_state(i.fmu_state());
+        } else {
+            // FMI 2.0 allows a state to be given back for reuse: overwrite it in place.
+            // SAFETY: a non-NULL *FMUstate is a state of this library, by the FMI contract.
+            unsafe { fmu_state(i, *slot, "*FMUstate") }?.sim = i.fmu_state();
+        }
+        Ok(Status::Ok)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `FMUstate` is NULL or a state of this library.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+    guard(c, "fmi2SetFMUstate", allowed::FMU_STATE, |i| {
+        // SAFETY: a non-NULL FMUstate is a state of this library, by the FMI contract.
+        let state = unsafe { fmu_state(i, FMUstate, "FMUstate") }?.sim;
+        i.set_fmu_state(&state)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `FMUstate` is NULL or points to a writable
+/// `fmi2FMUstate` that is NULL or a state of this library, not used after this call.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |i| {
+        // "If a null pointer is provided, the call is ignored" (FMI 2.0.5 section 2.1.8).
+        if FMUstate.is_null() {
+            return Ok(Status::Ok);
+        }
+        // SAFETY: non-NULL, and by the FMI contract it points to one writable pointer.
+        let slot = unsafe { &mut *FMUstate };
+        if slot.is_null() {
+            return Ok(Status::Ok);
+        }
+        // SAFETY: a non-NULL *FMUstate is a state of this library, by the FMI contract.
+        let state = unsafe { fmu_state(i, *slot, "*FMUstate") }?;
+        // Clear the tag, so that a second free of a stale copy of the pointer is likely
+        // refused rather than freeing twice.
+        state.tag = 0;
+        // SAFETY: the state came from Box::into_raw in new_fmu_state and is freed once:
+        // the importer's pointer is set to NULL below.
+        drop(unsafe { Box::from_raw(state as *mut FmuState) });
+        *slot = std::ptr::null_mut();
+        Ok(Status::Ok)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `FMUstate` is NULL or a state of this library; `size`
+/// is NULL or points to one writable `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    guard(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |i| {
+        // SAFETY: a non-NULL FMUstate is a state of this library, by the FMI contract.
+        let state = unsafe { fmu_state(i, FMUstate, "FMUstate") }?.sim;
+        let size = out(i, size, "size")?;
+        *size = i.serialize_fmu_state(&state).len();
+        Ok(Status::Ok)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `FMUstate` is NULL or a state of this library;
+/// `serializedState` is NULL or points to `size` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    guard(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |i| {
+        // SAFETY: a non-NULL FMUstate is a state of this library, by the FMI contract.
+        let state = unsafe { fmu_state(i, FMUstate, "FMUstate") }?.sim;
+        if serializedState.is_null() {
+            return Err(i.fail(Status::Error, "argument serializedState is NULL"));
+        }
+        let bytes = i.serialize_fmu_state(&state);
+        if size < bytes.len() {
+            return Err(i.fail(
+                Status::Error,
+                &format!(
+                    "size = {size}: the serialized state needs {} bytes (see \
+                     fmi2SerializedFMUstateSize)",
+                    bytes.len()
+                ),
+            ));
+        }
+        // SAFETY: the importer passes a buffer of size bytes; non-NULL was checked.
+        let buffer = unsafe { slice_mut(i, serializedState as *mut u8, size, "serializedState") }?;
+        let (head, tail) = buffer.split_at_mut(bytes.len());
+        head.copy_from_slice(&bytes);
+        // The rest of a larger buffer is zero padding, which fmi2DeSerializeFMUstate accepts.
+        tail.fill(0);
+        Ok(Status::Ok)
+    })
+}
+
+/// # Safety
+/// `c` is NULL or a live instance; `serializedState` is NULL or points to `size` bytes;
+/// `FMUstate` is NULL or points to a writable `fmi2FMUstate` that is NULL or a state of
+/// this library.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |i| {
+        if serializedState.is_null() {
+            return Err(i.fail(Status::Error, "argument serializedState is NULL"));
+        }
+        // SAFETY: the importer passes size readable bytes; non-NULL was checked.
+        let bytes = unsafe { slice(i, serializedState as *const u8, size, "serializedState") }?;
+        let slot = out(i, FMUstate, "FMUstate")?;
+        // Check a state given for reuse before reading, so that nothing is half done.
+        let reuse = if slot.is_null() {
+            None
+        } else {
+            // SAFETY: a non-NULL *FMUstate is a state of this library, by the FMI contract.
+            Some(unsafe { fmu_state(i, *slot, "*FMUstate") }?)
+        };
+        let sim = i.deserialize_fmu_state(bytes)?;
+        match reuse {
+            Some(state) => state.sim = sim,
+            None => *slot = new_fmu_state(sim),
+        }
+        Ok(Status::Ok)
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Directional derivatives and input/output derivatives: not provided yet, and the
+// capability flags of the modelDescription.xml say so.
 
 fn unsupported(i: &mut Instance, flag: &str) -> Outcome {
     Err(i.fail(
         Status::Error,
         &format!("not supported by this FMU ({flag} = false in its modelDescription.xml)"),
     ))
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(
-    c: fmi2Component,
-    _state: *mut fmi2FMUstate,
-) -> fmi2Status {
-    guard(c, "fmi2GetFMUstate", allowed::FMU_STATE, |i| {
-        unsupported(i, "canGetAndSetFMUstate")
-    })
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _state: fmi2FMUstate) -> fmi2Status {
-    guard(c, "fmi2SetFMUstate", allowed::FMU_STATE, |i| {
-        unsupported(i, "canGetAndSetFMUstate")
-    })
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
-    c: fmi2Component,
-    _state: *mut fmi2FMUstate,
-) -> fmi2Status {
-    guard(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |i| {
-        unsupported(i, "canGetAndSetFMUstate")
-    })
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-    c: fmi2Component,
-    _state: fmi2FMUstate,
-    _size: *mut usize,
-) -> fmi2Status {
-    guard(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |i| {
-        unsupported(i, "canSerializeFMUstate")
-    })
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
-    c: fmi2Component,
-    _state: fmi2FMUstate,
-    _bytes: *mut fmi2Byte,
-    _size: usize,
-) -> fmi2Status {
-    guard(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |i| {
-        unsupported(i, "canSerializeFMUstate")
-    })
-}
-
-/// # Safety
-/// `c` is NULL or a live instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-    c: fmi2Component,
-    _bytes: *const fmi2Byte,
-    _size: usize,
-    _state: *mut fmi2FMUstate,
-) -> fmi2Status {
-    guard(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |i| {
-        unsupported(i, "canSerializeFMUstate")
-    })
 }
 
 /// # Safety

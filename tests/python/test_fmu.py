@@ -580,3 +580,143 @@ def test_readme_fmpy_script_runs(fmu_file):
     assert out.returncode == 0, out.stderr
     mean_p2_bar = float(out.stdout.split()[0])
     assert abs(mean_p2_bar - 21.75) < 0.01, out.stdout
+
+
+# ---------------------------------------------------------------------------
+# h. FMU state: get / set / serialize / deserialize through FMPy
+# ---------------------------------------------------------------------------
+
+CASE_60HZ = {"w0": 0.58e-3, "f_w": 60.0}
+HALF = 5000  # steps of DT to t = 0.5 s
+
+
+def _slave(fmu, name):
+    from fmpy.fmi2 import FMU2Slave
+
+    unzipdir, md = fmu
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    return s
+
+
+def _vrs(fmu, names):
+    v = variable_names(fmu[1])
+    return [v[n].valueReference for n in names]
+
+
+def _init(fmu, s, settings):
+    if settings:
+        s.setReal(_vrs(fmu, settings), list(settings.values()))
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+
+
+def _steps(fmu, s, t, n):
+    """n steps of DT from t, clocked as t += DT; the outputs after each, and the end time."""
+    out = _vrs(fmu, OUTPUTS)
+    rows = []
+    for _ in range(n):
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=DT)
+        t += DT
+        rows.append(s.getReal(out))
+    return np.array(rows), t
+
+
+def _bits(a):
+    return np.ascontiguousarray(a, dtype=np.float64).tobytes()
+
+
+def test_fmu_state_get_set_and_serialize_are_bit_identical(fmu, capsys):
+    """The 60 Hz case: the state at 0.5 s, set back after stepping to 1 s, and serialized
+    into a fresh instance, continues exactly as the uninterrupted run does."""
+    require_fmu()
+    from fmpy.fmi1 import FMICallException
+
+    _, md = fmu
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+
+    alone = _slave(fmu, "alone")
+    _init(fmu, alone, CASE_60HZ)
+    uninterrupted, _ = _steps(fmu, alone, 0.0, 2 * HALF)
+    alone.terminate()
+    alone.freeInstance()
+
+    a = _slave(fmu, "a")
+    _init(fmu, a, CASE_60HZ)
+    first, t_half = _steps(fmu, a, 0.0, HALF)
+    state = a.getFMUstate()
+    data = a.serializeFMUstate(state)
+    ahead, _ = _steps(fmu, a, t_half, HALF)
+    a.setFMUstate(state)
+    again, _ = _steps(fmu, a, t_half, HALF)
+    assert _bits(np.vstack([first, ahead])) == _bits(uninterrupted)
+    assert _bits(again) == _bits(ahead), "set back at 0.5 s, the run to 1 s differs"
+
+    # the documented frame: magic, format version 1, the GUID, 631 bytes in all
+    assert data[:8] == b"VVSTATE\0" and data[8:12] == (1).to_bytes(4, "little")
+    assert data[16:16 + len(md.guid)] == md.guid.encode("ascii")
+    assert len(data) == 631
+
+    # a fresh instance, initialised with the defaults (no vibration): the state brings
+    # the settings along
+    b = _slave(fmu, "b")
+    _init(fmu, b, {})
+    restored = b.deSerializeFMUstate(data)
+    b.setFMUstate(restored)
+    b.freeFMUstate(restored)
+    assert b.getReal(_vrs(fmu, ["w0", "f_w"])) == [0.58e-3, 60.0]
+    rest, _ = _steps(fmu, b, t_half, HALF)
+    assert _bits(rest) == _bits(uninterrupted[HALF:]), "deserialized, the run to 1 s differs"
+
+    # corrupted and truncated bytes: fmi2Error (an exception in FMPy) and a message
+    capsys.readouterr()
+    bad = bytearray(data)
+    bad[300] ^= 0x10
+    for broken, why in ((bytes(bad), "is corrupted"), (data[:-1], "is truncated")):
+        c = _slave(fmu, "c")
+        with pytest.raises(FMICallException) as e:
+            c.deSerializeFMUstate(broken)
+        assert e.value.status == 3
+        printed = capsys.readouterr().out
+        assert f"fmi2DeSerializeFMUstate: serializedState {why}" in printed, printed
+        c.freeInstance()
+
+    a.freeFMUstate(state)
+    for s in (a, b):
+        s.terminate()
+        s.freeInstance()
+
+
+def test_fmu_state_through_simulate_fmu(fmu):
+    """simulate_fmu(..., fmu_state=bytes) on a new instance continues a run bit for bit
+    as the instance that wrote the state does (FMPy sets the state on an instantiated,
+    uninitialised instance and steps at once)."""
+    require_fmu()
+    import fmpy
+    from fmpy.simulation import instantiate_fmu
+
+    unzipdir, md = fmu
+    # no stopTime in fmi2SetupExperiment: the writer's run goes on past its first stop_time
+    common = dict(model_description=md, output_interval=DT, output=OUTPUTS, validate=False,
+                  set_stop_time=False)
+    writer = instantiate_fmu(unzipdir, md, "CoSimulation")
+    fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=0.5, start_values=CASE_60HZ,
+                      fmu_instance=writer, terminate=False, **common)
+    state = writer.getFMUstate()
+    data = writer.serializeFMUstate(state)
+    writer.freeFMUstate(state)
+    continued = fmpy.simulate_fmu(unzipdir, start_time=0.5, stop_time=1.0, fmu_instance=writer,
+                                  initialize=False, **common)
+    writer.freeInstance()
+    restored = fmpy.simulate_fmu(unzipdir, start_time=0.5, stop_time=1.0, fmu_state=data,
+                                 **common)
+    assert restored.size == continued.size == HALF + 1
+    for name in ["time"] + OUTPUTS:
+        assert _bits(restored[name]) == _bits(continued[name]), name
+    # and it is the 60 Hz run (whose communication points differ from these by round-off)
+    whole = fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=1.0, start_values=CASE_60HZ,
+                              **common)
+    np.testing.assert_allclose(restored["p2"], whole["p2"][HALF:], rtol=1e-9)
+    np.testing.assert_allclose(restored["X"], whole["X"][HALF:], rtol=1e-9)
