@@ -442,6 +442,23 @@ impl Instance {
 
     pub fn exit_initialization_mode(&mut self) -> Outcome {
         self.ensure_initial_state()?;
+        let sim = &self.sim;
+        if !finite_model(
+            &sim.valve,
+            &sim.excitation,
+            &sim.settings,
+            sim.start_time,
+            &sim.y,
+        ) {
+            return Err(self.fail(
+                Status::Error,
+                &format!(
+                    "the initial state X = {:e} m, p1 = {:e} Pa, p2 = {:e} Pa gives non-finite flows \
+                     or derivatives: check the parameters",
+                    sim.y[0], sim.y[2], sim.y[3]
+                ),
+            ));
+        }
         self.sim.time = self.sim.start_time;
         self.sim.integrator = Integrator::new(tolerances(self.sim.tolerance));
         self.sim.changed_since_step = true;
@@ -605,8 +622,7 @@ impl Instance {
                 set(&mut s, *value);
             }
         }
-        self.apply(s);
-        Ok(Status::Ok)
+        self.apply(s, vrs)
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
@@ -628,8 +644,7 @@ impl Instance {
                 set(&mut s, *value);
             }
         }
-        self.apply(s);
-        Ok(Status::Ok)
+        self.apply(s, vrs)
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
@@ -641,18 +656,39 @@ impl Instance {
                 set(&mut s, *value);
             }
         }
-        self.apply(s);
-        Ok(Status::Ok)
+        self.apply(s, vrs)
     }
 
-    fn apply(&mut self, s: Settings) {
-        if s != self.sim.settings {
-            self.sim.settings = s;
-            self.sim.valve = Valve::new(s.params);
-            self.sim.excitation = Excitation::new(&s);
-            self.sim.changed_since_step = true;
-            self.sim.initial_state_stale = true;
+    /// Take the new settings. Once the state is known (after initialisation) they must
+    /// leave the model finite there: a tunable parameter set to, say, 1e300 would otherwise
+    /// hand out infinite flows.
+    fn apply(&mut self, s: Settings, vrs: &[u32]) -> Outcome {
+        if s == self.sim.settings {
+            return Ok(Status::Ok);
         }
+        let valve = Valve::new(s.params);
+        let excitation = Excitation::new(&s);
+        let initialised = !matches!(self.sim.phase, Instantiated | InitializationMode);
+        if initialised && !finite_model(&valve, &excitation, &s, self.sim.time, &self.sim.y) {
+            let names: Vec<&str> = vrs
+                .iter()
+                .filter_map(|vr| variables::by_reference(*vr).map(|v| v.name))
+                .collect();
+            return Err(self.fail(
+                Status::Error,
+                &format!(
+                    "the values of {} make the flows or the derivatives non-finite at t = {};                      nothing was changed",
+                    names.join(", "),
+                    self.sim.time
+                ),
+            ));
+        }
+        self.sim.settings = s;
+        self.sim.valve = valve;
+        self.sim.excitation = excitation;
+        self.sim.changed_since_step = true;
+        self.sim.initial_state_stale = true;
+        Ok(Status::Ok)
     }
 
     /// Advance from `t` to `t + h`, landing exactly on `t + h`.
@@ -694,10 +730,28 @@ impl Instance {
         };
         let mut y = self.sim.y;
         match self.sim.integrator.advance(&ode, t, &mut y, t_end) {
-            Ok(()) => {
+            Ok(())
+                if finite_model(
+                    &self.sim.valve,
+                    &self.sim.excitation,
+                    &self.sim.settings,
+                    t_end,
+                    &y,
+                ) =>
+            {
                 self.sim.y = y;
                 self.sim.time = t_end;
                 Ok(Status::Ok)
+            }
+            Ok(()) => {
+                self.sim.phase = StepFailed;
+                Err(self.fail(
+                    Status::Discard,
+                    &format!(
+                        "the step from t = {t} by {h} reached a state whose flows are not finite; \
+                         the outputs stay at t = {t} (check the parameters)"
+                    ),
+                ))
             }
             Err(e) => {
                 self.sim.phase = StepFailed;
@@ -1217,6 +1271,16 @@ pub mod serialized {
             MAGIC.escape_ascii()
         )
     }
+}
+
+/// Are the outputs and the state derivative finite at `(t, y)`?
+fn finite_model(valve: &Valve, excitation: &Excitation, s: &Settings, t: f64, y: &State) -> bool {
+    let o = Outputs::new(valve, excitation, s, t, y);
+    let f = valve.derivatives(y, &excitation.inputs_at(t, &s.inputs));
+    [o.p1, o.p2, o.X, o.V, o.Q_v, o.Q_t]
+        .iter()
+        .all(|x| x.is_finite())
+        && f.iter().all(|x| x.is_finite())
 }
 
 fn step_failure(e: SolverError, t: f64, h: f64) -> String {

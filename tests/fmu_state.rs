@@ -797,7 +797,7 @@ fn states_of_every_phase_survive_serialization_byte_for_byte() {
         ("StepFailed", |s| {
             let st = s.set_boolean(&[vr("steady_start")], &[false]);
             ok(s, st, "fmi2SetBoolean steady_start");
-            set_reals(s, &[("X_start", 1e200)]);
+            set_reals(s, &[("X_start", 1e100)]);
             init(s);
             assert_eq!(s.do_step(0.0, H), fmi2Discard);
             s.take_messages();

@@ -153,10 +153,11 @@ fn in_state(state: State) -> Slave<'static> {
         State::InitializationMode => enter_init(&s),
         State::StepComplete => init(&s),
         State::StepFailed => {
-            // A spool position whose orifice area overflows: the solver gives up at once.
+            // A spool position so far out that the flows, finite at the start, overflow within
+            // the first step: the solver gives up at once.
             let st = s.set_boolean(&[vr("steady_start")], &[false]);
             ok(&s, st, "fmi2SetBoolean steady_start");
-            set_reals(&s, &[("X_start", 1e200)]);
+            set_reals(&s, &[("X_start", 1e100)]);
             init(&s);
             let st = s.do_step(0.0, 1e-4);
             let m = s.take_messages();
@@ -499,7 +500,7 @@ fn after_a_discarded_step_the_outputs_and_time_stay_and_terminate_or_reset_follo
     let s = in_state(State::StepFailed);
     let (st, t) = s.last_successful_time();
     assert_eq!((st, t), (fmi2OK, 0.0), "{:?}", s.take_messages());
-    assert_eq!(get(&s, "X"), 1e200, "the outputs stay at t = 0");
+    assert_eq!(get(&s, "X"), 1e100, "the outputs stay at t = 0");
     let mut terminated = fmi2True;
     // SAFETY: s is live; the value pointer is one writable fmi2Boolean.
     let st = unsafe { (s.fns().fmi2GetBooleanStatus)(s.raw(), fmi2Terminated, &mut terminated) };

@@ -1,0 +1,630 @@
+//! Random sequences of FMI calls with random arguments (issue 3, section 5), through the
+//! real shared library: every exported function, valid and invalid value references,
+//! NaN, infinities and huge values, NULL arrays with n > 0, steps of every size and a
+//! wrong currentCommunicationPoint, the FMU-state functions, two instances at once. The
+//! bytes-to-calls decoder and the invariants (no crash, panic or hang; statuses 0..=4 and
+//! never fmi2Fatal; the FMI 2.0 state machine; finite outputs; no DoStep after fmi2Error
+//! until fmi2Reset; fmi2FreeInstance always works) are in `common::calls`, shared with the
+//! cargo-fuzz target `fuzz/fuzz_targets/call_sequence.rs`.
+//!
+//! The suite runs 96 sequences of up to 40 calls; `PROPTEST_CASES=100000` makes it a long
+//! run, and `RANDOM_CALLS_SEED=<u64>` repeats one.
+
+mod common;
+
+use common::calls::{
+    self, Arr, Blob, Call, Callbacks, Guid, Handle, Op, Size, Tally, Target, When,
+};
+use common::{guid, lib};
+use proptest::collection::vec;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::time::{Instant, SystemTime};
+
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(96)
+}
+
+fn seed() -> u64 {
+    std::env::var("RANDOM_CALLS_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            SystemTime::now()
+                .duration_since(SystemTime::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        })
+}
+
+fn report(what: &str, t: &Tally, seconds: f64) {
+    eprintln!(
+        "{what}: {} sequences, {} calls in {seconds:.1} s; statuses OK/Warning/Discard/Error/Fatal \
+         {:?}; {} instances, {} steps done and {} discarded, {} FMU states got, {} calls on a \
+         NULL instance; calls by state Instantiated/Init/StepComplete/StepFailed/Terminated/\
+         Error/Unknown {:?}; slowest call {:?}: {}",
+        t.sequences,
+        t.calls,
+        t.statuses,
+        t.instances,
+        t.steps_ok,
+        t.steps_discarded,
+        t.states_got,
+        t.null_instance_calls,
+        t.phases,
+        t.slowest,
+        t.slowest_call
+    );
+}
+
+#[test]
+fn random_call_sequences_keep_every_invariant() {
+    let seed = seed();
+    let mut bytes = [0u8; 32];
+    for (i, b) in bytes.iter_mut().enumerate() {
+        *b = (seed >> (8 * (i % 8))) as u8 ^ (i as u8);
+    }
+    let config = Config {
+        cases: cases(),
+        failure_persistence: None,
+        max_shrink_iters: 4096,
+        ..Config::default()
+    };
+    let mut runner =
+        TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &bytes));
+    // One chunk of bytes per call, so that shrinking drops and simplifies whole calls.
+    let strategy = vec(vec(any::<u8>(), calls::CALL_BYTES), 1..=calls::MAX_CALLS);
+    let total = RefCell::new(Tally::default());
+    let t0 = Instant::now();
+    // RANDOM_CALLS_KEEP_GOING=1 (for long runs): count failing sequences by the invariant
+    // they break and go on, instead of stopping at the first and shrinking it.
+    let keep_going = std::env::var_os("RANDOM_CALLS_KEEP_GOING").is_some();
+    let failures: RefCell<BTreeMap<String, (u64, String)>> = RefCell::new(BTreeMap::new());
+    let result = runner.run(&strategy, |chunks| {
+        let sequence: Vec<Call> = chunks.iter().map(|c| calls::decode(c)).collect();
+        if !keep_going {
+            let t = calls::execute(&lib().fns, guid(), &sequence);
+            total.borrow_mut().add(&t);
+            return Ok(());
+        }
+        match std::panic::catch_unwind(|| calls::execute(&lib().fns, guid(), &sequence)) {
+            Ok(t) => total.borrow_mut().add(&t),
+            Err(payload) => {
+                let text = payload
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .unwrap_or_else(|| "(no message)".into());
+                let kind: String = text
+                    .lines()
+                    .next()
+                    .unwrap_or("")
+                    .chars()
+                    .take(70)
+                    .filter(|c| !c.is_ascii_digit())
+                    .collect();
+                let mut f = failures.borrow_mut();
+                let e = f.entry(kind).or_insert((0, text));
+                e.0 += 1;
+                total.borrow_mut().sequences += 1;
+            }
+        }
+        Ok(())
+    });
+    let total = total.into_inner();
+    let failures = failures.into_inner();
+    for (kind, (n, example)) in &failures {
+        eprintln!(
+            "random_calls: {n} failing sequences: {kind}
+first example:
+{example}
+"
+        );
+    }
+    report(
+        &format!("random_calls (RANDOM_CALLS_SEED={seed})"),
+        &total,
+        t0.elapsed().as_secs_f64(),
+    );
+    if let Err(e) = result {
+        panic!("{e}\n(repeat with RANDOM_CALLS_SEED={seed})");
+    }
+    assert!(
+        failures.is_empty(),
+        "{} kinds of failing sequences (RANDOM_CALLS_SEED={seed})",
+        failures.len()
+    );
+    // The sequences reach every corner: initialised instances that step, refused calls,
+    // and calls on NULL instances.
+    assert!(total.steps_ok > 0, "no step was ever done: {total:?}");
+    assert!(total.statuses[3] > 0, "no call was ever refused: {total:?}");
+    assert!(total.null_instance_calls > 0, "{total:?}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Scripted sequences through the same interpreter: the corners random sequences reach
+// only now and then.
+
+fn on(slot: usize, op: Op) -> Call {
+    Call { slot, op }
+}
+
+fn instantiate() -> Op {
+    Op::Instantiate {
+        name: Some("scripted"),
+        fmu_type: 1,
+        guid: Guid::Right,
+        resources: None,
+        callbacks: Callbacks::Full,
+        visible: 0,
+        logging_on: 0,
+    }
+}
+
+fn setup(tolerance: f64, start: f64) -> Op {
+    Op::SetupExperiment {
+        tolerance_defined: 1,
+        tolerance,
+        start,
+        stop_defined: 0,
+        stop: 0.0,
+    }
+}
+
+fn step(h: f64) -> Op {
+    Op::DoStep {
+        t: When::Current,
+        h,
+        no_set_prior: 1,
+    }
+}
+
+fn items<T>(v: Vec<T>) -> Arr<T> {
+    Arr {
+        items: v,
+        null: false,
+    }
+}
+
+fn null<T>(v: Vec<T>) -> Arr<T> {
+    Arr {
+        items: v,
+        null: true,
+    }
+}
+
+fn set_real(vrs: Vec<u32>, values: Vec<f64>) -> Op {
+    Op::SetReal {
+        vrs: items(vrs),
+        values: items(values),
+    }
+}
+
+fn outputs() -> Op {
+    Op::GetReal {
+        vrs: items((3..=8).collect()),
+        out_null: false,
+    }
+}
+
+/// Instantiate, set up with `tolerance` from `start`, and initialise slot 0.
+fn ready(tolerance: f64, start: f64) -> Vec<Call> {
+    vec![
+        on(0, instantiate()),
+        on(0, setup(tolerance, start)),
+        on(0, Op::EnterInitializationMode),
+        on(0, Op::ExitInitializationMode),
+    ]
+}
+
+fn run(sequence: &[Call]) -> Tally {
+    calls::execute(&lib().fns, guid(), sequence)
+}
+
+#[test]
+fn after_an_error_the_instance_refuses_to_step_until_reset() {
+    let mut s = ready(1e-6, 0.0);
+    s.extend([
+        on(0, step(1e-4)),
+        // A fixed parameter after initialisation: fmi2Error.
+        on(0, set_real(vec![9], vec![0.05])),
+        on(0, step(1e-4)),
+        on(0, outputs()),
+        on(0, Op::Terminate),
+        on(0, Op::Reset),
+        on(0, setup(1e-6, 0.0)),
+        on(0, Op::EnterInitializationMode),
+        on(0, Op::ExitInitializationMode),
+        on(0, step(1e-4)),
+        on(0, outputs()),
+        on(0, Op::FreeInstance),
+    ]);
+    let t = run(&s);
+    assert_eq!(t.steps_ok, 2, "{t:?}");
+    // The fixed parameter, the step after it and fmi2Terminate in the error state.
+    assert_eq!(t.statuses[3], 3, "{t:?}");
+}
+
+#[test]
+fn null_arrays_with_n_above_zero_are_refused_by_every_function_that_takes_one() {
+    let mut s = ready(1e-6, 0.0);
+    s.extend([
+        on(
+            0,
+            Op::SetReal {
+                vrs: null(vec![2]),
+                values: items(vec![1e-4]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetReal {
+                vrs: items(vec![2]),
+                values: null(vec![1e-4]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetInteger {
+                vrs: items(vec![32]),
+                values: null(vec![10]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetBoolean {
+                vrs: null(vec![35]),
+                values: items(vec![1]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetString {
+                vrs: items(vec![0]),
+                values: null(vec![Some("x")]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetDebugLogging {
+                on: 1,
+                categories: null(vec![Some("logCalls")]),
+            },
+        ),
+        on(0, Op::Reset),
+        on(
+            0,
+            Op::SetRealInputDerivatives {
+                vrs: null(vec![0]),
+                orders: items(vec![1]),
+                values: items(vec![0.0]),
+            },
+        ),
+        on(0, Op::Reset),
+    ]);
+    s.extend(ready(1e-6, 0.0));
+    s.extend([
+        on(
+            0,
+            Op::GetReal {
+                vrs: null(vec![3, 4]),
+                out_null: false,
+            },
+        ),
+        on(
+            0,
+            Op::GetReal {
+                vrs: items(vec![3, 4]),
+                out_null: true,
+            },
+        ),
+        on(
+            0,
+            Op::GetInteger {
+                vrs: items(vec![32]),
+                out_null: true,
+            },
+        ),
+        on(
+            0,
+            Op::GetBoolean {
+                vrs: null(vec![29]),
+                out_null: false,
+            },
+        ),
+        on(
+            0,
+            Op::GetString {
+                vrs: items(vec![0]),
+                out_null: true,
+            },
+        ),
+        on(
+            0,
+            Op::GetDirectionalDerivative {
+                unknowns: items(vec![3]),
+                knowns: items(vec![2]),
+                seeds: null(vec![1.0]),
+                out_null: false,
+            },
+        ),
+        on(
+            0,
+            Op::GetRealStatus {
+                kind: 2,
+                out_null: true,
+            },
+        ),
+    ]);
+    let t = run(&s);
+    assert_eq!(t.statuses[3], 14, "{t:?}");
+}
+
+#[test]
+fn steps_of_every_size_and_wrong_communication_points_keep_the_invariants() {
+    let mut s = ready(1e-6, 0.0);
+    for h in [1e-9, 1e-4, 0.5, 1e-3, 0.0, -1e-4, f64::NAN] {
+        s.push(on(0, step(h)));
+        s.push(on(0, outputs()));
+    }
+    s.push(on(0, Op::Reset));
+    s.extend(ready(1e-6, 0.0)[1..].iter().cloned());
+    s.push(on(
+        0,
+        Op::DoStep {
+            t: When::Offset(1e-3),
+            h: 1e-4,
+            no_set_prior: 1,
+        },
+    ));
+    s.push(on(0, Op::Reset));
+    s.extend(ready(1e-6, 0.0)[1..].iter().cloned());
+    s.push(on(
+        0,
+        Op::DoStep {
+            t: When::At(f64::NAN),
+            h: 1e-4,
+            no_set_prior: 0,
+        },
+    ));
+    let t = run(&s);
+    // 1e-9, 1e-4, 0.5 and 1e-3 done; h = 0 refused (and the rest refused in the error
+    // state); the wrong and NaN communication points refused.
+    assert_eq!(t.steps_ok, 4, "{t:?}");
+}
+
+#[test]
+fn steps_that_do_not_move_the_clock_at_huge_times_return() {
+    // At t = 1e15 a step of 1e-4 is below half an ulp (0.125 s), and at t = 1e9 a step of
+    // 1e-9 is too: t + h == t. The FMU must neither hang nor report a time that moved.
+    for (start, h) in [(1e15, 1e-4), (1e9, 1e-9), (0.0, 5e-324)] {
+        let mut s = ready(1e-6, start);
+        s.extend([
+            on(0, step(h)),
+            on(0, outputs()),
+            on(0, step(h)),
+            on(
+                0,
+                Op::GetRealStatus {
+                    kind: 2,
+                    out_null: false,
+                },
+            ),
+            on(0, outputs()),
+        ]);
+        run(&s);
+    }
+}
+
+#[test]
+fn tolerances_at_the_edge_of_their_range_give_steps_or_clean_discards() {
+    // 1e-16 and 1e-300 are in (0, 1), so accepted, but no solver meets them.
+    for tol in [1e-16, 1e-300, 0.5] {
+        let mut s = ready(tol, 0.0);
+        s.extend([
+            on(0, step(1e-4)),
+            on(0, outputs()),
+            on(
+                0,
+                Op::GetRealStatus {
+                    kind: 2,
+                    out_null: false,
+                },
+            ),
+            on(0, step(0.5)),
+            on(0, Op::Terminate),
+            on(0, Op::FreeInstance),
+        ]);
+        let t = run(&s);
+        eprintln!(
+            "tolerance {tol:e}: {} steps done, {} discarded",
+            t.steps_ok, t.steps_discarded
+        );
+    }
+}
+
+#[test]
+fn fmu_state_functions_in_every_state_keep_the_invariants() {
+    let state_calls = || {
+        vec![
+            on(
+                0,
+                Op::GetFMUstate {
+                    target: Target::Fresh,
+                },
+            ),
+            on(
+                0,
+                Op::SerializedFMUstateSize {
+                    state: Handle::Held(0),
+                    out_null: false,
+                },
+            ),
+            on(
+                0,
+                Op::SerializeFMUstate {
+                    state: Handle::Held(0),
+                    size: Size::Reported,
+                    buffer_null: false,
+                },
+            ),
+            on(
+                0,
+                Op::SerializeFMUstate {
+                    state: Handle::Held(0),
+                    size: Size::ReportedMinusOne,
+                    buffer_null: false,
+                },
+            ),
+            on(
+                1,
+                Op::DeSerializeFMUstate {
+                    bytes: Blob::Stored(0),
+                    target: Target::Fresh,
+                },
+            ),
+            on(
+                1,
+                Op::DeSerializeFMUstate {
+                    bytes: Blob::Truncated(0, 1),
+                    target: Target::Fresh,
+                },
+            ),
+            on(
+                1,
+                Op::DeSerializeFMUstate {
+                    bytes: Blob::Flipped(0, 40, 0x10),
+                    target: Target::Fresh,
+                },
+            ),
+            on(
+                1,
+                Op::DeSerializeFMUstate {
+                    bytes: Blob::Garbage(b"not a state".to_vec()),
+                    target: Target::Fresh,
+                },
+            ),
+            on(
+                0,
+                Op::SetFMUstate {
+                    state: Handle::Held(0),
+                },
+            ),
+            on(
+                0,
+                Op::GetFMUstate {
+                    target: Target::Existing(0),
+                },
+            ),
+            on(
+                0,
+                Op::FreeFMUstate {
+                    target: Target::Existing(0),
+                },
+            ),
+            on(
+                0,
+                Op::FreeFMUstate {
+                    target: Target::Fresh,
+                },
+            ),
+        ]
+    };
+    let mut s = vec![on(0, instantiate()), on(1, instantiate())];
+    s.extend(state_calls());
+    s.push(on(0, Op::Reset));
+    s.extend(ready(1e-6, 0.0)[1..].iter().cloned());
+    s.push(on(0, step(1e-3)));
+    s.extend(state_calls());
+    s.push(on(0, step(1e-3)));
+    s.push(on(0, Op::Terminate));
+    s.extend(state_calls());
+    run(&s);
+}
+
+#[test]
+fn the_decoder_reaches_every_exported_function() {
+    let mut seen = std::collections::BTreeSet::new();
+    for first in 0..=255u8 {
+        let mut chunk = [0u8; calls::CALL_BYTES];
+        chunk[0] = first;
+        let op = calls::decode(&chunk).op;
+        if !matches!(op, Op::Proceed { .. }) {
+            seen.insert(op.function());
+        }
+    }
+    for f in vibrating_valve::fmi::import::FUNCTION_NAMES {
+        assert!(seen.contains(f), "no byte decodes to {f}");
+    }
+}
+
+#[test]
+fn a_huge_tunable_value_then_a_discarded_step_keeps_the_outputs_finite() {
+    // The shrunk failure of a random run: A_a = f64::MAX is accepted between steps, the
+    // step is discarded, and fmi2GetReal returns fmi2OK with Q_t = +inf.
+    let mut s = ready(1e-6, 0.0);
+    s.extend([
+        on(0, set_real(vec![26], vec![f64::MAX])),
+        on(0, step(1e-4)),
+        on(0, outputs()),
+    ]);
+    run(&s);
+}
+
+#[test]
+fn after_an_error_only_a_state_got_before_it_restarts_the_simulation() {
+    // FMI 2.0.5 section 2.1.3: after fmi2Error "it can be tried to restart the simulation
+    // from a formerly stored FMU state by calling fmi2SetFMUstate", if that state was got
+    // "in non-erroneous state". A state got after the error must not make the instance
+    // step again.
+    let mut s = ready(1e-6, 0.0);
+    s.extend([
+        on(0, step(1e-4)),
+        on(
+            0,
+            Op::GetFMUstate {
+                target: Target::Fresh,
+            },
+        ),
+        on(0, step(-1.0)),
+        on(
+            0,
+            Op::GetFMUstate {
+                target: Target::Fresh,
+            },
+        ),
+        on(
+            0,
+            Op::SetFMUstate {
+                state: Handle::Held(1),
+            },
+        ),
+        on(0, step(1e-4)),
+        on(
+            0,
+            Op::SetFMUstate {
+                state: Handle::Held(0),
+            },
+        ),
+        on(0, step(1e-4)),
+        on(0, outputs()),
+        on(
+            0,
+            Op::GetRealStatus {
+                kind: 2,
+                out_null: false,
+            },
+        ),
+    ]);
+    let t = run(&s);
+    // The first step, and the step after restoring the state got before the error.
+    assert_eq!(t.steps_ok, 2, "{t:?}");
+}
