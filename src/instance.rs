@@ -7,7 +7,7 @@
 
 use crate::model::{self, Excitation, Outputs, Settings, ValveOde};
 use crate::model_description;
-use crate::physics::{Inputs, Params, State, Valve, NOMINAL};
+use crate::physics::{self, Inputs, Params, State, Valve, NOMINAL};
 use crate::solver::{Integrator, SolverError, Tolerances, DEFAULT_MAX_STEPS};
 use crate::variables::{self, Access, Causality, Variability, Variable};
 
@@ -200,6 +200,9 @@ pub struct Instance {
     /// The FMI function being run, for messages.
     function: &'static str,
     sim: Simulation,
+    /// Slopes of the inputs for the next step (`fmi2SetRealInputDerivatives`, order 1),
+    /// cleared by every step. They describe one step, so they are not part of an FMU state.
+    input_slopes: Inputs,
 }
 
 /// Everything `fmi2Reset` restores and an FMU state holds: plain data, copied whole.
@@ -261,6 +264,7 @@ impl Instance {
             enabled,
             function: "fmi2Instantiate",
             sim: Simulation::new(),
+            input_slopes: Inputs::default(),
         }
     }
 
@@ -725,7 +729,11 @@ impl Instance {
         }
         let ode = ValveOde {
             valve: &self.sim.valve,
-            excitation: self.sim.excitation.from_step_start(t),
+            excitation: self
+                .sim
+                .excitation
+                .from_step_start(t)
+                .with_input_slopes(std::mem::take(&mut self.input_slopes)),
             inputs: self.sim.settings.inputs,
         };
         let mut y = self.sim.y;
@@ -758,6 +766,165 @@ impl Instance {
                 Err(self.fail(Status::Discard, &step_failure(e, t, h)))
             }
         }
+    }
+
+    /// `fmi2SetRealInputDerivatives`: the inputs ramp at these slopes over the next step.
+    pub fn set_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Outcome {
+        let mut scratch = self.sim.settings;
+        scratch.inputs = self.input_slopes;
+        for ((vr, order), value) in vrs.iter().zip(orders).zip(values) {
+            let v = self.lookup(*vr, "Real")?;
+            if v.causality != Causality::Input {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!("\"{}\" (vr {vr}) is not an input", v.name),
+                ));
+            }
+            if *order != 1 {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "order {order} for \"{}\": only order 1 is supported (the inputs ramp linearly over a step)",
+                        v.name
+                    ),
+                ));
+            }
+            if !value.is_finite() {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "the derivative of \"{}\" (vr {vr}) = {value}: must be finite",
+                        v.name
+                    ),
+                ));
+            }
+            if let Access::Real { set: Some(set), .. } = v.access {
+                set(&mut scratch, *value);
+            }
+        }
+        self.input_slopes = scratch.inputs;
+        self.sim.changed_since_step = true;
+        Ok(Status::Ok)
+    }
+
+    /// Time derivatives of the outputs at the current point (`fmi2GetRealOutputDerivatives`,
+    /// order 1), from the right-hand side and the chain rule through the flows.
+    pub fn get_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Outcome {
+        let sim = &self.sim;
+        let step = sim
+            .excitation
+            .from_step_start(sim.time)
+            .with_input_slopes(self.input_slopes);
+        let u = step.inputs_at(sim.time, &sim.settings.inputs);
+        let dy = sim.valve.derivatives(&sim.y, &u);
+        let w_rate = step.input_rates(sim.time, &sim.settings.inputs)[0];
+        let (jv, jt) = sim.valve.flow_jacobian(&sim.y, u.w);
+        let chain = |j: &[f64; 5]| (0..4).map(|i| j[i] * dy[i]).sum::<f64>() + j[4] * w_rate;
+        let rates = [
+            dy[physics::P1],
+            dy[physics::P2],
+            dy[physics::X],
+            dy[physics::V],
+            chain(&jv),
+            chain(&jt),
+        ];
+        for ((vr, order), value) in vrs.iter().zip(orders).zip(values.iter_mut()) {
+            let v = self.lookup(*vr, "Real")?;
+            let Some(k) = OUTPUT_ORDER.iter().position(|n| *n == v.name) else {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!("\"{}\" (vr {vr}) is not an output", v.name),
+                ));
+            };
+            if *order != 1 {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "order {order} for \"{}\": maxOutputDerivativeOrder is 1",
+                        v.name
+                    ),
+                ));
+            }
+            *value = rates[k];
+        }
+        Ok(Status::Ok)
+    }
+
+    /// `fmi2GetDirectionalDerivative`: `dv_unknown = (d unknowns / d knowns) dv_known` at the
+    /// current point, from the analytic Jacobian of the outputs. The unknowns are outputs;
+    /// the knowns are the inputs `w`, `w_dot`, `Q_p` and the states `X`, `V`, `p1`, `p2`
+    /// (which are outputs too). The outputs depend on the state and, through the relative
+    /// opening, on `w`.
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> Outcome {
+        self.ensure_initial_state()?;
+        let sim = &self.sim;
+        let u = sim.excitation.inputs_at(sim.time, &sim.settings.inputs);
+        let (jv, jt) = sim.valve.flow_jacobian(&sim.y, u.w);
+        // Columns: X, V, p1, p2, w, w_dot, Q_p. Rows: OUTPUT_ORDER.
+        let unit = |i: usize| {
+            let mut r = [0.0; 7];
+            r[i] = 1.0;
+            r
+        };
+        let rows: [[f64; 7]; 6] = [
+            unit(2),
+            unit(3),
+            unit(0),
+            unit(1),
+            [jv[0], jv[1], jv[2], jv[3], jv[4], 0.0, 0.0],
+            [jt[0], jt[1], jt[2], jt[3], jt[4], 0.0, 0.0],
+        ];
+        const KNOWNS: [&str; 7] = ["X", "V", "p1", "p2", "w", "w_dot", "Q_p"];
+        let mut columns = Vec::with_capacity(knowns.len());
+        for vr in knowns {
+            let v = self.lookup(*vr, "Real")?;
+            match KNOWNS.iter().position(|n| *n == v.name) {
+                Some(c) => columns.push(c),
+                None => {
+                    return Err(self.fail(
+                        Status::Error,
+                        &format!(
+                            "\"{}\" (vr {vr}) is not a known: the knowns are the inputs w, w_dot, Q_p and the states X, V, p1, p2",
+                            v.name
+                        ),
+                    ))
+                }
+            }
+        }
+        for (vr, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
+            let v = self.lookup(*vr, "Real")?;
+            let Some(r) = OUTPUT_ORDER.iter().position(|n| *n == v.name) else {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "\"{}\" (vr {vr}) is not an unknown: the unknowns are the outputs",
+                        v.name
+                    ),
+                ));
+            };
+            *out = columns
+                .iter()
+                .zip(dv_known)
+                .map(|(c, dv)| rows[r][*c] * dv)
+                .sum();
+        }
+        Ok(Status::Ok)
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
@@ -1272,6 +1439,9 @@ pub mod serialized {
         )
     }
 }
+
+/// The outputs in the order the derivative functions use.
+const OUTPUT_ORDER: [&str; 6] = ["p1", "p2", "X", "V", "Q_v", "Q_t"];
 
 /// Are the outputs and the state derivative finite at `(t, y)`?
 fn finite_model(valve: &Valve, excitation: &Excitation, s: &Settings, t: f64, y: &State) -> bool {

@@ -63,14 +63,14 @@ fn document(guid: &str) -> io::Result<Vec<u8>> {
                     ("modelIdentifier", MODEL_IDENTIFIER),
                     ("needsExecutionTool", "false"),
                     ("canHandleVariableCommunicationStepSize", "true"),
-                    ("canInterpolateInputs", "false"),
-                    ("maxOutputDerivativeOrder", "0"),
+                    ("canInterpolateInputs", "true"),
+                    ("maxOutputDerivativeOrder", "1"),
                     ("canRunAsynchronuously", "false"),
                     ("canBeInstantiatedOnlyOncePerProcess", "false"),
                     ("canNotUseMemoryManagementFunctions", "true"),
                     ("canGetAndSetFMUstate", "true"),
                     ("canSerializeFMUstate", "true"),
-                    ("providesDirectionalDerivative", "false"),
+                    ("providesDirectionalDerivative", "true"),
                 ])
                 .write_empty()?;
             w.create_element("UnitDefinitions")

@@ -460,42 +460,6 @@ fn a_null_instance_is_refused_by_every_function_and_free_of_null_is_a_no_op() {
 }
 
 #[test]
-fn the_optional_functions_this_fmu_lacks_say_which_capability_flag_is_false() {
-    let cases: [(&str, &str, State); 3] = [
-        (
-            "fmi2GetDirectionalDerivative",
-            "providesDirectionalDerivative",
-            State::StepComplete,
-        ),
-        (
-            "fmi2SetRealInputDerivatives",
-            "canInterpolateInputs",
-            State::StepComplete,
-        ),
-        (
-            "fmi2GetRealOutputDerivatives",
-            "maxOutputDerivativeOrder",
-            State::StepComplete,
-        ),
-    ];
-    let xml = vibrating_valve::model_description::xml();
-    for (function, flag, state) in cases {
-        let s = in_state(state);
-        let st = call(s.raw(), function);
-        error(&s, st, function, &["not supported by this FMU", flag]);
-        let declared = if flag == "maxOutputDerivativeOrder" {
-            format!("{flag}=\"0\"")
-        } else {
-            format!("{flag}=\"false\"")
-        };
-        assert!(
-            xml.contains(&declared),
-            "the modelDescription.xml lacks {declared}"
-        );
-    }
-}
-
-#[test]
 fn after_a_discarded_step_the_outputs_and_time_stay_and_terminate_or_reset_follow() {
     let s = in_state(State::StepFailed);
     let (st, t) = s.last_successful_time();

@@ -808,69 +808,91 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 }
 
 // ---------------------------------------------------------------------------------------
-// Directional derivatives and input/output derivatives: not provided yet, and the
-// capability flags of the modelDescription.xml say so.
-
-fn unsupported(i: &mut Instance, flag: &str) -> Outcome {
-    Err(i.fail(
-        Status::Error,
-        &format!("not supported by this FMU ({flag} = false in its modelDescription.xml)"),
-    ))
-}
 
 /// # Safety
-/// `c` is NULL or a live instance.
+/// `c` is NULL or a live instance; the arrays have the lengths given.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
-    _vUnknown_ref: *const fmi2ValueReference,
-    _nUnknown: usize,
-    _vKnown_ref: *const fmi2ValueReference,
-    _nKnown: usize,
-    _dvKnown: *const fmi2Real,
-    _dvUnknown: *mut fmi2Real,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     guard(
         c,
         "fmi2GetDirectionalDerivative",
         allowed::DIRECTIONAL_DERIVATIVE,
-        |i| unsupported(i, "providesDirectionalDerivative"),
+        |i| {
+            // SAFETY: the importer passes arrays of the given lengths.
+            let (unknowns, knowns, dv_known, dv_unknown) = unsafe {
+                (
+                    slice(i, vUnknown_ref, nUnknown, "vUnknown_ref")?,
+                    slice(i, vKnown_ref, nKnown, "vKnown_ref")?,
+                    slice(i, dvKnown, nKnown, "dvKnown")?,
+                    slice_mut(i, dvUnknown, nUnknown, "dvUnknown")?,
+                )
+            };
+            i.directional_derivative(unknowns, knowns, dv_known, dv_unknown)
+        },
     )
 }
 
 /// # Safety
-/// `c` is NULL or a live instance.
+/// `c` is NULL or a live instance; the arrays have `nvr` elements.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
 ) -> fmi2Status {
     guard(
         c,
         "fmi2SetRealInputDerivatives",
         allowed::SET_INPUT_DERIVATIVES,
-        |i| unsupported(i, "canInterpolateInputs"),
+        |i| {
+            // SAFETY: the importer passes nvr elements in each array.
+            let (vrs, orders, values) = unsafe {
+                (
+                    slice(i, vr, nvr, "vr")?,
+                    slice(i, order, nvr, "order")?,
+                    slice(i, value, nvr, "value")?,
+                )
+            };
+            i.set_input_derivatives(vrs, orders, values)
+        },
     )
 }
 
 /// # Safety
-/// `c` is NULL or a live instance.
+/// `c` is NULL or a live instance; the arrays have `nvr` elements.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *mut fmi2Real,
 ) -> fmi2Status {
     guard(
         c,
         "fmi2GetRealOutputDerivatives",
         allowed::GET_OUTPUT_DERIVATIVES,
-        |i| unsupported(i, "maxOutputDerivativeOrder > 0"),
+        |i| {
+            // SAFETY: the importer passes nvr elements in each array.
+            let (vrs, orders, values) = unsafe {
+                (
+                    slice(i, vr, nvr, "vr")?,
+                    slice(i, order, nvr, "order")?,
+                    slice_mut(i, value, nvr, "value")?,
+                )
+            };
+            i.get_output_derivatives(vrs, orders, values)
+        },
     )
 }
 

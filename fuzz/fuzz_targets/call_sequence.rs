@@ -1,0 +1,80 @@
+//! Random FMI call sequences under libFuzzer (issue 3, section 5).
+//!
+//! The fuzzer's bytes are read as a sequence of calls, 32 bytes a call and at most 40
+//! calls, by the same decoder and checked by the same interpreter and invariants as the
+//! proptest suite `tests/random_calls.rs` (both are in `tests/common/mod.rs`, module
+//! `calls`).
+//!
+//! The target links the crate and calls its exported `extern "C"` functions in-process
+//! (through the importer's table of function pointers, filled here with the crate's own
+//! symbols) instead of dlopen'ing the `.so`: cargo-fuzz instruments the crate it builds
+//! with coverage counters and AddressSanitizer, so libFuzzer is guided by the coverage of
+//! the FMU's own code and every out-of-bounds access in it is caught; a separately built
+//! `.so` would be invisible to both. The calls still go through the C ABI entry points
+//! (the guard, the pointer checks, catch_unwind), exactly as an importer makes them.
+//! libfuzzer-sys aborts on any panic, so even a panic that the FMU's guard would have
+//! turned into fmi2Fatal counts as a crash.
+//!
+//! ```sh
+//! cargo +nightly fuzz run call_sequence -- -runs=100000 -max_len=1280 -timeout=60
+//! ```
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use std::sync::OnceLock;
+use vibrating_valve::fmi::import::Functions;
+use vibrating_valve::fmi::*;
+
+#[path = "../../tests/common/mod.rs"]
+mod common;
+
+/// The FMI functions of the crate itself, in the importer's table.
+fn functions() -> &'static Functions {
+    static FUNCTIONS: OnceLock<Functions> = OnceLock::new();
+    FUNCTIONS.get_or_init(|| Functions {
+        fmi2GetTypesPlatform,
+        fmi2GetVersion,
+        fmi2SetDebugLogging,
+        fmi2Instantiate,
+        fmi2FreeInstance,
+        fmi2SetupExperiment,
+        fmi2EnterInitializationMode,
+        fmi2ExitInitializationMode,
+        fmi2Terminate,
+        fmi2Reset,
+        fmi2GetReal,
+        fmi2GetInteger,
+        fmi2GetBoolean,
+        fmi2GetString,
+        fmi2SetReal,
+        fmi2SetInteger,
+        fmi2SetBoolean,
+        fmi2SetString,
+        fmi2GetFMUstate,
+        fmi2SetFMUstate,
+        fmi2FreeFMUstate,
+        fmi2SerializedFMUstateSize,
+        fmi2SerializeFMUstate,
+        fmi2DeSerializeFMUstate,
+        fmi2GetDirectionalDerivative,
+        fmi2SetRealInputDerivatives,
+        fmi2GetRealOutputDerivatives,
+        fmi2DoStep,
+        fmi2CancelStep,
+        fmi2GetStatus,
+        fmi2GetRealStatus,
+        fmi2GetIntegerStatus,
+        fmi2GetBooleanStatus,
+        fmi2GetStringStatus,
+    })
+}
+
+fn guid() -> &'static str {
+    static GUID: OnceLock<String> = OnceLock::new();
+    GUID.get_or_init(vibrating_valve::model_description::guid)
+}
+
+fuzz_target!(|data: &[u8]| {
+    let calls = common::calls::decode_sequence(data);
+    common::calls::execute(functions(), guid(), &calls);
+});
