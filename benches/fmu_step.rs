@@ -140,6 +140,17 @@ fn main() {
     let path = package::built_library().expect("build the library first: cargo build --release");
     let lib = Library::load(&path).expect("load the FMU library");
     println!("fmi2DoStep benchmark: {} through dlopen", path.display());
+    // The counter must see the FMU's own allocations, or its zero below would prove nothing.
+    let before = ALLOCATIONS.load(Relaxed);
+    let probe =
+        Slave::instantiate(&lib, "probe", &model_description::guid(), false).expect("instantiate");
+    let during = ALLOCATIONS.load(Relaxed) - before;
+    drop(probe);
+    assert!(
+        during > 0,
+        "the allocation counter does not see the FMU's allocations"
+    );
+    println!("allocation counter check: fmi2Instantiate made {during} heap allocations (the counter sees the FMU)");
     println!("case: Table 2, Table 3 60 Hz (w0 = 0.58 mm), 2 s, communication step 1e-4 s, medians of 15 runs\n");
     println!(
         "{:>12} {:>14} {:>12} {:>16} {:>18}",

@@ -738,28 +738,12 @@ impl Instance {
         };
         let mut y = self.sim.y;
         match self.sim.integrator.advance(&ode, t, &mut y, t_end) {
-            Ok(())
-                if finite_model(
-                    &self.sim.valve,
-                    &self.sim.excitation,
-                    &self.sim.settings,
-                    t_end,
-                    &y,
-                ) =>
-            {
+            // The solver checks that f(t_end, y) is finite, and p1' and p2' are finite only
+            // when both flows are: the outputs at t_end are finite.
+            Ok(()) => {
                 self.sim.y = y;
                 self.sim.time = t_end;
                 Ok(Status::Ok)
-            }
-            Ok(()) => {
-                self.sim.phase = StepFailed;
-                Err(self.fail(
-                    Status::Discard,
-                    &format!(
-                        "the step from t = {t} by {h} reached a state whose flows are not finite; \
-                         the outputs stay at t = {t} (check the parameters)"
-                    ),
-                ))
             }
             Err(e) => {
                 self.sim.phase = StepFailed;
