@@ -100,6 +100,43 @@ fn physical_parameters_out_of_range_are_refused() {
     }
 }
 
+/// Every Real parameter with a declared range, at 0 and at a negative value: refused with a
+/// message naming it where the range excludes the value, accepted where it admits it. The
+/// expectations come from the physics, written out here, not from the declarations.
+#[test]
+fn every_physical_parameter_at_zero_and_negative() {
+    // Must be > 0: a zero would divide (m, c_k1, c_k2, h, x_m, rho, zeta, p_reg) or leave
+    // the spool without a spring (c). Must be >= 0: the rest of the physical coefficients.
+    let positive = ["m", "x_m", "h", "rho", "zeta", "c", "c_k1", "c_k2", "p_reg"];
+    let non_negative = [
+        "d_t",
+        "l",
+        "s_s",
+        "mu",
+        "a_p1",
+        "C_q1",
+        "A_a",
+        "C_v",
+        "f_w",
+        "n_p",
+        "ripple_delta",
+    ];
+    for name in positive.iter().chain(non_negative.iter()) {
+        let culprit = format!("\"{name}\" (vr {})", vr(name));
+        let s = slave("range");
+        let st = s.set_real(&[vr(name)], &[-1.0]);
+        error(&s, st, "fmi2SetReal", &[&culprit, "must be"]);
+        assert_eq!(get_after_error(&s, name), start_value(name), "{name}");
+        let s = slave("range");
+        let st = s.set_real(&[vr(name)], &[0.0]);
+        if positive.contains(name) {
+            error(&s, st, "fmi2SetReal", &[&culprit, "must be > 0"]);
+        } else {
+            ok(&s, st, &format!("fmi2SetReal {name} = 0"));
+        }
+    }
+}
+
 #[test]
 fn integer_parameters_out_of_range_are_refused() {
     for bad in [0, -3, 1001] {
