@@ -51,6 +51,9 @@ enum Command {
         #[arg(long, default_value = "report")]
         out: PathBuf,
     },
+    /// The 21-case study (7 Table 3 frequencies x 3 values of c_k2, 2 s, 10 kHz output) on
+    /// one core, timed, one JSON line per case (benches/study_vs_scipy.py reads it).
+    StudyBench,
 }
 
 #[derive(clap::Args)]
@@ -79,6 +82,32 @@ struct SweepArgs {
     /// Directory for sweep.csv and sweep.svg.
     #[arg(long, default_value = "report")]
     out: PathBuf,
+}
+
+fn study_bench() -> Result<(), String> {
+    use vibrating_valve::study::{simulate, Run};
+    let c_k2 = variables::defaults().params.c_k2;
+    let start = std::time::Instant::now();
+    for (f, w0) in TABLE3 {
+        for factor in [0.5, 1.0, 2.0] {
+            let t0 = std::time::Instant::now();
+            let s = simulate(
+                &Run::vibration(f, w0).with("c_k2", c_k2 * factor),
+                2.0,
+                1e-4,
+                1.0,
+                None,
+            )?;
+            let seconds = t0.elapsed().as_secs_f64();
+            println!(
+                "{{\"f\": {f}, \"w0\": {w0}, \"c_k2_factor\": {factor}, \"p2_amp\": {:.10e}, \"p2_mean\": {:.10e}, \"seconds\": {seconds:e}}}",
+                s.p2_amplitude(f),
+                s.means().1
+            );
+        }
+    }
+    println!("{{\"total_seconds\": {:e}}}", start.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn sweep(args: &SweepArgs) -> Result<(), String> {
@@ -256,6 +285,7 @@ fn main() -> ExitCode {
         Some(Command::Identify(args)) => identify_command(&args),
         Some(Command::PumpPulsation(args)) => pump_pulsation(&args),
         Some(Command::Sweep(args)) => sweep(&args),
+        Some(Command::StudyBench) => study_bench(),
         Some(Command::Paper { out }) => {
             vibrating_valve::study::paper::run(&out, true).map(|report| {
                 println!("{report}");
