@@ -980,6 +980,17 @@ impl<const N: usize> Integrator<N> {
         if !finite {
             return Err("solver state holds a non-finite or negative value".into());
         }
+        // The controller's memory and counters stay inside the ranges the integrator itself
+        // keeps them in, so a crafted state cannot make the controller produce NaN or overflow.
+        let in_range = (ERR_PREV_FLOOR..=1.0).contains(&err_prev)
+            && (STIFF_STEPS..=STIFF_STEPS_MAX).contains(&stiff_steps_needed)
+            && (CHEAP_BACKOFF_MIN..=CHEAP_BACKOFF_MAX).contains(&cheap_backoff)
+            && cheap_wait <= CHEAP_BACKOFF_MAX;
+        if !in_range {
+            return Err(
+                "solver state holds a tolerance, error memory or counter out of its range".into(),
+            );
+        }
         Ok(Self {
             tol: Tolerances { rtol, atol },
             max_steps,
@@ -1821,6 +1832,16 @@ mod tests {
         for n in 0..bytes.len() {
             assert!(Integrator::<4>::decode(&mut &bytes[..n]).is_err(), "{n}");
         }
+        // An error memory outside [1e-4, 1] is refused (offset: rtol, 4 atol, max_steps,
+        // two method bytes, h, then err_prev).
+        let at = 8 + 8 * 4 + 8 + 2 + 8;
+        let mut bad = bytes.clone();
+        bad[at..at + 8].copy_from_slice(&f64::MIN_POSITIVE.to_le_bytes());
+        assert_eq!(
+            f64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()),
+            integ.err_prev
+        );
+        assert!(Integrator::<4>::decode(&mut bad.as_slice()).is_err());
     }
 
     #[test]
