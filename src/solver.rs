@@ -542,18 +542,44 @@ pub fn error_norm<const N: usize>(
 // Single steps
 // ---------------------------------------------------------------------------
 
-/// Result of one DOPRI5 step (no error control applied yet).
-struct Dopri5Out<const N: usize> {
-    /// 5th-order solution at t + h.
+/// Result of one explicit embedded step (no error control applied yet).
+struct ExplicitStep<const N: usize> {
+    /// Solution at t + h.
     y_new: SVector<f64, N>,
     /// FSAL stage f(t + h, y_new).
-    k7: SVector<f64, N>,
-    /// Local error estimate (5th minus embedded 4th order solution).
+    f_new: SVector<f64, N>,
+    /// Local error estimate (higher minus embedded lower order solution).
     err: SVector<f64, N>,
-    /// Stage-6 argument y6 (also at t + h) and k6 = f(t + h, y6), for the
-    /// stiffness test h * ||k7 - k6|| / ||y_new - y6||.
-    y6: SVector<f64, N>,
-    k6: SVector<f64, N>,
+    /// The argument of the last stage before the FSAL one (also at t + h) and its
+    /// derivative, for the stiffness quotient h ||f_new - k_last|| / ||y_new - y_last||
+    /// of `dopri5.f`.
+    y_last: SVector<f64, N>,
+    k_last: SVector<f64, N>,
+}
+
+impl<const N: usize> ExplicitStep<N> {
+    /// Fused loop over the components: Hairer's weighted RMS error norm, and the squared
+    /// numerator and denominator of the stiffness quotient, in the same weighted norm.
+    fn norms(&self, tol: &Tolerances<N>, y: &SVector<f64, N>) -> (f64, f64, f64) {
+        let mut sum = 0.0;
+        let mut num = 0.0;
+        let mut den = 0.0;
+        for i in 0..N {
+            let sk = tol.atol[i] + tol.rtol * y[i].abs().max(self.y_new[i].abs());
+            let w = 1.0 / sk;
+            let r = self.err[i] * w;
+            sum += r * r;
+            let dk = (self.f_new[i] - self.k_last[i]) * w;
+            num += dk * dk;
+            let dy = (self.y_new[i] - self.y_last[i]) * w;
+            den += dy * dy;
+        }
+        ((sum / N as f64).sqrt(), num, den)
+    }
+
+    fn finite(&self, err: f64) -> bool {
+        err.is_finite() && all_finite(&self.y_new) && all_finite(&self.f_new)
+    }
 }
 
 /// One Dormand-Prince step of (signed) size `h` from (t, y) with first stage
@@ -565,7 +591,7 @@ fn dopri5_step<const N: usize, S: OdeSystem<N>>(
     y: &SVector<f64, N>,
     h: f64,
     k1: &SVector<f64, N>,
-) -> Dopri5Out<N> {
+) -> ExplicitStep<N> {
     let c = &DOPRI5;
     let k2 = sys.rhs(t + c.c2 * h, &(y + k1 * (h * c.a21)));
     let k3 = sys.rhs(t + c.c3 * h, &(y + (k1 * c.a31 + k2 * c.a32) * h));
@@ -583,24 +609,13 @@ fn dopri5_step<const N: usize, S: OdeSystem<N>>(
     let y_new = y + (k1 * c.a71 + k3 * c.a73 + k4 * c.a74 + k5 * c.a75 + k6 * c.a76) * h;
     let k7 = sys.rhs(t1, &y_new);
     let err = (k1 * c.e1 + k3 * c.e3 + k4 * c.e4 + k5 * c.e5 + k6 * c.e6 + k7 * c.e7) * h;
-    Dopri5Out {
+    ExplicitStep {
         y_new,
-        k7,
+        f_new: k7,
         err,
-        y6,
-        k6,
+        y_last: y6,
+        k_last: k6,
     }
-}
-
-/// Result of one Sofroniou-Spaletta step.
-struct Ss43Out<const N: usize> {
-    y_new: SVector<f64, N>,
-    /// FSAL stage f(t + h, y_new).
-    k5: SVector<f64, N>,
-    err: SVector<f64, N>,
-    /// Stage-4 argument (at t + h) and k4, for the stiffness quotient.
-    y4: SVector<f64, N>,
-    k4: SVector<f64, N>,
 }
 
 /// One Sofroniou-Spaletta 4(3) step of (signed) size `h` from (t, y) with first stage
@@ -612,7 +627,7 @@ fn ss43_step<const N: usize, S: OdeSystem<N>>(
     y: &SVector<f64, N>,
     h: f64,
     k1: &SVector<f64, N>,
-) -> Ss43Out<N> {
+) -> ExplicitStep<N> {
     let c = &SS43;
     let k2 = sys.rhs(t + c.c2 * h, &(y + k1 * (h * c.a21)));
     let k3 = sys.rhs(t + c.c3 * h, &(y + (k1 * c.a31 + k2 * c.a32) * h));
@@ -623,12 +638,12 @@ fn ss43_step<const N: usize, S: OdeSystem<N>>(
     let k5 = sys.rhs(t1, &y_new);
     let e = &c.e;
     let err = (k1 * e[0] + k2 * e[1] + k3 * e[2] + k4 * e[3] + k5 * e[4]) * h;
-    Ss43Out {
+    ExplicitStep {
         y_new,
-        k5,
+        f_new: k5,
         err,
-        y4,
-        k4,
+        y_last: y4,
+        k_last: k4,
     }
 }
 
@@ -1225,24 +1240,9 @@ impl<const N: usize> Integrator<N> {
                     ctrl = &DOPRI5_CTRL;
                     let st = dopri5_step(sys, t, &y, hs, &f0);
                     self.stats.rhs_evals += 6;
-                    // Fused loop: error norm and the stiffness quotient
-                    // ||k7 - k6|| / ||y_new - y6||, both in the weighted norm.
-                    let mut sum = 0.0;
-                    let mut num = 0.0;
-                    let mut den = 0.0;
-                    for i in 0..N {
-                        let sk =
-                            self.tol.atol[i] + self.tol.rtol * y[i].abs().max(st.y_new[i].abs());
-                        let w = 1.0 / sk;
-                        let r = st.err[i] * w;
-                        sum += r * r;
-                        let dk = (st.k7[i] - st.k6[i]) * w;
-                        num += dk * dk;
-                        let dy = (st.y_new[i] - st.y6[i]) * w;
-                        den += dy * dy;
-                    }
-                    err = (sum / N as f64).sqrt();
-                    finite = err.is_finite() && all_finite(&st.y_new) && all_finite(&st.k7);
+                    let (e, num, den) = st.norms(&self.tol, &y);
+                    err = e;
+                    finite = st.finite(err);
                     accepted = finite && err <= 1.0;
                     if accepted {
                         if self.forced.is_none() {
@@ -1258,7 +1258,7 @@ impl<const N: usize> Integrator<N> {
                             }
                         }
                         y = st.y_new;
-                        f0 = st.k7;
+                        f0 = st.f_new;
                         self.cheap_wait = self.cheap_wait.saturating_sub(1);
                     }
                 }
@@ -1266,22 +1266,9 @@ impl<const N: usize> Integrator<N> {
                     ctrl = &SS43_CTRL;
                     let st = ss43_step(sys, t, &y, hs, &f0);
                     self.stats.rhs_evals += 4;
-                    let mut sum = 0.0;
-                    let mut num = 0.0;
-                    let mut den = 0.0;
-                    for i in 0..N {
-                        let sk =
-                            self.tol.atol[i] + self.tol.rtol * y[i].abs().max(st.y_new[i].abs());
-                        let w = 1.0 / sk;
-                        let r = st.err[i] * w;
-                        sum += r * r;
-                        let dk = (st.k5[i] - st.k4[i]) * w;
-                        num += dk * dk;
-                        let dy = (st.y_new[i] - st.y4[i]) * w;
-                        den += dy * dy;
-                    }
-                    err = (sum / N as f64).sqrt();
-                    finite = err.is_finite() && all_finite(&st.y_new) && all_finite(&st.k5);
+                    let (e, num, den) = st.norms(&self.tol, &y);
+                    err = e;
+                    finite = st.finite(err);
                     // The quotient h ||k5 - k4|| / ||ynew - y4|| estimates h*lambda, as in
                     // dopri5.f; past 2.5 the pair is near its stability limit.
                     let stable = den > 0.0 && h * h * num <= NONSTIFF_HRHO * NONSTIFF_HRHO * den
@@ -1290,7 +1277,7 @@ impl<const N: usize> Integrator<N> {
                     if accepted {
                         self.cheap_backoff = CHEAP_BACKOFF_MIN;
                         y = st.y_new;
-                        f0 = st.k5;
+                        f0 = st.f_new;
                     } else if self.forced.is_none() {
                         // Not a failure of the step size: DOPRI5 retries the same step,
                         // and the cheap pair waits, longer each time it fails.
