@@ -977,12 +977,12 @@ impl Instance {
 ///    291      8  start_time (f64)
 ///    299      9  stop_time: 0 or 1 (defined), then the value (f64, 0 when undefined)
 ///    308      8  tolerance (f64)
-///    316    243  integrator (Integrator::encode, src/solver.rs)
-///    559      1  changed_since_step (0 or 1)
-///    560      1  initial_state_stale (0 or 1)
-///    561         end
+///    316    395  integrator (Integrator::encode, src/solver.rs)
+///    711      1  changed_since_step (0 or 1)
+///    712      1  initial_state_stale (0 or 1)
+///    713         end
 /// ```
-pub const PAYLOAD_LEN: usize = 561;
+pub const PAYLOAD_LEN: usize = 713;
 
 impl Simulation {
     /// Append the payload (see [`PAYLOAD_LEN`]) to `out`.
@@ -1304,7 +1304,7 @@ impl<'a> Reader<'a> {
 /// ```text
 /// offset     bytes  field
 ///      0         8  magic "VVSTATE\0"
-///      8         4  format version (u32), 1
+///      8         4  format version (u32), 2 (1 had no Adams history in the solver)
 ///     12         4  g (u32)
 ///     16         g  the GUID of the FMU that wrote it, ASCII (38 bytes)
 ///   16+g         8  n (u64)
@@ -1320,7 +1320,7 @@ pub mod serialized {
     use super::Simulation;
 
     pub const MAGIC: [u8; 8] = *b"VVSTATE\0";
-    pub const FORMAT_VERSION: u32 = 1;
+    pub const FORMAT_VERSION: u32 = 2;
     /// Magic, version and GUID length: what must be there to know the rest of the layout.
     const FIXED_HEAD: usize = 16;
 

@@ -13,6 +13,14 @@
 //! * RODAS4 (L-stable Rosenbrock method of order 4(3), one LU decomposition of
 //!   `I/(gamma h) - J` per step) for stiff phases.
 //!
+//! Two cheaper explicit methods take over while the caller's landing points, not the
+//! tolerance, set the step (a co-simulation step far shorter than the dynamics need):
+//!
+//! * the Sofroniou-Spaletta 4(3) pair (FSAL, 4 new evaluations), for calls of one step;
+//! * Adams-Bashforth-Moulton 4 in PECE mode (2 evaluations, Milne's error estimate), for
+//!   a run of equally long calls of one step each: the calls' end points are the grid and
+//!   their FSAL derivatives the history. LSODA uses Adams methods the same way.
+//!
 //! References:
 //! * [HNW I] E. Hairer, S.P. Norsett, G. Wanner: Solving Ordinary Differential
 //!   Equations I, Nonstiff Problems, 2nd ed., Springer 1993.
@@ -44,6 +52,14 @@
 //!   is the next proposal (or the landing step, if shorter) and rho(J) the
 //!   upper bound [`spectral_radius_bound`] of the Jacobian RODAS4 already has.
 //!   The thresholds 3.25 / 2.5 and the step counts give the hysteresis.
+//! * Adams steps: taken when the call starts at the end of four equally spaced
+//!   points (spacing = the call's length, to 1e-9 plus round-off), the explicit methods
+//!   are in use and the last Runge-Kutta error was below 0.01. A step is accepted when
+//!   Milne's estimate is `<= 1` and its stiffness quotient h ||f(yc) - f(yp)|| /
+//!   ||yc - yp|| is at most 0.8, or, failing that, h rho(J) is (after which the
+//!   quotient is skipped for 5, 10, ... 320 steps). A rejected Adams step costs its two
+//!   evaluations: the call is redone by the Runge-Kutta path from the same point, and
+//!   Adams steps wait 16, 32, ... 4096 calls.
 //! * Failure: a non-finite stage rejects the step (h * 0.2); an error is
 //!   returned only when h falls below 1e-14 max(|t|, |t_end|) (`NonFinite` if
 //!   the last rejection was non-finite, else `StepSizeUnderflow`), after five
@@ -87,6 +103,8 @@ pub struct Stats {
     /// Number of switches to the stiff method RODAS4, including the choice of
     /// RODAS4 for the first step by the initial stiffness test.
     pub stiff_switches: u64,
+    /// Accepted Adams-Bashforth-Moulton steps (counted in `accepted_steps` too).
+    pub multistep_steps: u64,
 }
 
 /// Error tolerances.
@@ -242,6 +260,31 @@ const SS43: Ss43Tableau = Ss43Tableau {
     ],
 };
 
+/// Adams-Bashforth-Moulton of order 4 in PECE mode on an equidistant grid ([HNW I]
+/// III.1, eq. (1.5) and (1.8), and III.7 for Milne's device). With the derivatives
+/// `f_n, f_{n-1}, f_{n-2}, f_{n-3}` at the last four grid points:
+///
+/// ```text
+/// predictor (Adams-Bashforth, 4 steps):  yp = y_n + h sum_j P_j f_{n-j}
+/// corrector (Adams-Moulton, 3 steps):    yc = y_n + h (C_0 f(t_n + h, yp) + sum_j C_{j+1} f_{n-j})
+/// local error of yc (Milne):             yc - y(t_n + h) ~ -19/270 (yc - yp)
+/// ```
+///
+/// The error constants are 251/720 (predictor) and -19/720 (corrector), whence 19/270.
+/// Each step costs two evaluations: f(t_n + h, yp) and f(t_n + h, yc), the latter being
+/// the next step's `f_n`.
+struct Abm4Coefficients {
+    predictor: [f64; 4],
+    corrector: [f64; 4],
+    milne: f64,
+}
+
+const ABM4: Abm4Coefficients = Abm4Coefficients {
+    predictor: [55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0],
+    corrector: [9.0 / 24.0, 19.0 / 24.0, -5.0 / 24.0, 1.0 / 24.0],
+    milne: 19.0 / 270.0,
+};
+
 /// RODAS4 coefficients: the method RODAS of [HW II] Sect. VI.4, transcribed
 /// digit for digit from subroutine `ROCOE`, coefficient set `METH = 1`, of
 /// Hairer's `rodas.f` (the same numbers are in `Rodas4Tableau` of Julia's
@@ -363,6 +406,18 @@ const CHEAP_TRY_BELOW: f64 = 0.01;
 /// Steps the cheap pair waits after it failed, at first and at most (doubling between).
 const CHEAP_BACKOFF_MIN: u32 = 16;
 const CHEAP_BACKOFF_MAX: u32 = 4096;
+/// Bound of the stiffness quotient h ||f(yc) - f(yp)|| / ||yc - yp|| (an estimate of
+/// h lambda) of an Adams step. The stability region of ABM4 in PECE mode reaches -1.285
+/// on the negative real axis and 0.90 along the rays at 120 to 180 degrees (roots of its
+/// characteristic polynomial, computed for this choice); 0.8 keeps the damped modes
+/// inside it.
+const ADAMS_HRHO: f64 = 0.8;
+/// Relative deviation of a call's length from the spacing of the Adams history that
+/// still counts as equal spacing, on top of the round-off of a length computed as a
+/// difference of two times (importers such as FMPy pass `t_{n+1} - t_n`, which jitters
+/// by a few ulp of t). On a grid perturbed by a relative `d`, the constant-coefficient
+/// formulas add a local error of order `d h^2 y''`: far below the tolerance for these `d`.
+const ADAMS_SPACING: f64 = 1e-9;
 /// RODAS4: q = 3.
 const RODAS4_CTRL: Controller = Controller {
     alpha: 1.0 / 4.0 - 0.75 * BETA,
@@ -647,6 +702,33 @@ fn ss43_step<const N: usize, S: OdeSystem<N>>(
     }
 }
 
+/// One ABM4 PECE step of (signed) size `h` from (t, y) on an equidistant grid, where
+/// `f = [f_n, f_{n-1}, f_{n-2}, f_{n-3}]`; 2 evaluations of `rhs`. The error is Milne's
+/// estimate, and the "last stage" is the predicted point, so that [`ExplicitStep::norms`]
+/// gives the stiffness quotient h ||f(yc) - f(yp)|| / ||yc - yp||.
+#[inline]
+fn abm4_step<const N: usize, S: OdeSystem<N>>(
+    sys: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+    f: &[SVector<f64, N>; 4],
+) -> ExplicitStep<N> {
+    let (p, c) = (&ABM4.predictor, &ABM4.corrector);
+    let t1 = t + h;
+    let yp = y + (f[0] * p[0] + f[1] * p[1] + f[2] * p[2] + f[3] * p[3]) * h;
+    let fp = sys.rhs(t1, &yp);
+    let yc = y + (fp * c[0] + f[0] * c[1] + f[1] * c[2] + f[2] * c[3]) * h;
+    let fc = sys.rhs(t1, &yc);
+    ExplicitStep {
+        y_new: yc,
+        f_new: fc,
+        err: (yc - yp) * ABM4.milne,
+        y_last: yp,
+        k_last: fp,
+    }
+}
+
 /// One RODAS4 step of (signed) size `h` from (t, y) with `f0 = f(t, y)`,
 /// `ft = df/dt(t, y)` and `lu` = LU of `I/(gamma h) - J(t, y)`; 5 evaluations
 /// of `rhs`. Returns (ynew, error estimate).
@@ -782,6 +864,19 @@ pub struct Integrator<const N: usize> {
     /// Steps to wait before the cheap pair is tried again, and the next wait.
     cheap_wait: u32,
     cheap_backoff: u32,
+    /// Derivatives `f_{n-1}, f_{n-2}, f_{n-3}` at the grid points before the FSAL point
+    /// `fsal_t` (whose derivative `fsal_f` is `f_n`), spaced `history_h` apart (signed).
+    history: [SVector<f64, N>; 3],
+    history_h: f64,
+    /// Equally spaced points known, the FSAL point included (0 to 4).
+    history_len: u8,
+    /// Calls to wait before Adams steps are tried again, and the next wait.
+    adams_wait: u32,
+    adams_backoff: u32,
+    /// Adams steps left that skip the stiffness quotient after the Jacobian overruled it,
+    /// and the next such run (doubling, as `stiff_steps_needed`).
+    adams_unchecked: u32,
+    adams_unchecked_next: u32,
     stats: Stats,
 }
 
@@ -806,6 +901,13 @@ impl<const N: usize> Integrator<N> {
             nonstiff_switches: 0,
             cheap_wait: 0,
             cheap_backoff: CHEAP_BACKOFF_MIN,
+            history: [SVector::zeros(); 3],
+            history_h: 0.0,
+            history_len: 0,
+            adams_wait: 0,
+            adams_backoff: CHEAP_BACKOFF_MIN,
+            adams_unchecked: 0,
+            adams_unchecked_next: STIFF_STEPS,
             stats: Stats::default(),
         }
     }
@@ -831,6 +933,7 @@ impl<const N: usize> Integrator<N> {
     /// fresh start.
     pub fn invalidate_cache(&mut self) {
         self.fsal_valid = false;
+        self.history_len = 0;
         self.err_prev = 1.0;
     }
 
@@ -904,9 +1007,16 @@ impl<const N: usize> Integrator<N> {
             self.rodas_nonstiff_hits,
             self.cheap_wait,
             self.cheap_backoff,
+            self.adams_wait,
+            self.adams_backoff,
+            self.adams_unchecked,
+            self.adams_unchecked_next,
+            u32::from(self.history_len),
         ] {
             u(out, u64::from(c));
         }
+        f(out, self.history_h);
+        self.history.iter().flatten().for_each(|x| f(out, *x));
         u(out, self.nonstiff_switches);
         let st = &self.stats;
         for c in [
@@ -916,6 +1026,7 @@ impl<const N: usize> Integrator<N> {
             st.accepted_steps,
             st.rejected_steps,
             st.stiff_switches,
+            st.multistep_steps,
         ] {
             u(out, c);
         }
@@ -980,8 +1091,18 @@ impl<const N: usize> Integrator<N> {
         let rodas_nonstiff_hits = u32_of(input, "stiffness counter")?;
         let cheap_wait = u32_of(input, "cheap-pair counter")?;
         let cheap_backoff = u32_of(input, "cheap-pair counter")?;
+        let adams_wait = u32_of(input, "Adams counter")?;
+        let adams_backoff = u32_of(input, "Adams counter")?;
+        let adams_unchecked = u32_of(input, "Adams counter")?;
+        let adams_unchecked_next = u32_of(input, "Adams counter")?;
+        let history_len = u32_of(input, "Adams history length")?;
+        let history_h = f(input, "Adams spacing")?;
+        let mut history = [SVector::<f64, N>::zeros(); 3];
+        for v in history.iter_mut() {
+            *v = vector(input, "Adams history")?;
+        }
         let nonstiff_switches = u(input, "switch count")?;
-        let mut c = [0u64; 6];
+        let mut c = [0u64; 7];
         for x in c.iter_mut() {
             *x = u(input, "statistics")?;
         }
@@ -991,7 +1112,9 @@ impl<const N: usize> Integrator<N> {
             && h >= 0.0
             && err_prev.is_finite()
             && fsal_t.is_finite()
-            && fsal_y.iter().chain(fsal_f.iter()).all(|x| x.is_finite());
+            && fsal_y.iter().chain(fsal_f.iter()).all(|x| x.is_finite())
+            && history_h.is_finite()
+            && history.iter().flatten().all(|x| x.is_finite());
         if !finite {
             return Err("solver state holds a non-finite or negative value".into());
         }
@@ -1000,7 +1123,13 @@ impl<const N: usize> Integrator<N> {
         let in_range = (ERR_PREV_FLOOR..=1.0).contains(&err_prev)
             && (STIFF_STEPS..=STIFF_STEPS_MAX).contains(&stiff_steps_needed)
             && (CHEAP_BACKOFF_MIN..=CHEAP_BACKOFF_MAX).contains(&cheap_backoff)
-            && cheap_wait <= CHEAP_BACKOFF_MAX;
+            && cheap_wait <= CHEAP_BACKOFF_MAX
+            && (CHEAP_BACKOFF_MIN..=CHEAP_BACKOFF_MAX).contains(&adams_backoff)
+            && adams_wait <= CHEAP_BACKOFF_MAX
+            && (STIFF_STEPS..=STIFF_STEPS_MAX).contains(&adams_unchecked_next)
+            && adams_unchecked <= STIFF_STEPS_MAX
+            && history_len <= 4
+            && (fsal_valid || history_len == 0);
         if !in_range {
             return Err(
                 "solver state holds a tolerance, error memory or counter out of its range".into(),
@@ -1024,6 +1153,13 @@ impl<const N: usize> Integrator<N> {
             nonstiff_switches,
             cheap_wait,
             cheap_backoff,
+            history,
+            history_h,
+            history_len: history_len as u8,
+            adams_wait,
+            adams_backoff,
+            adams_unchecked,
+            adams_unchecked_next,
             stats: Stats {
                 rhs_evals: c[0],
                 jacobian_evals: c[1],
@@ -1031,6 +1167,7 @@ impl<const N: usize> Integrator<N> {
                 accepted_steps: c[3],
                 rejected_steps: c[4],
                 stiff_switches: c[5],
+                multistep_steps: c[6],
             },
         })
     }
@@ -1057,9 +1194,20 @@ impl<const N: usize> Integrator<N> {
         y: &mut SVector<f64, N>,
         t_end: f64,
     ) -> Result<(), SolverError> {
+        let span = t_end - t;
+        if self.multistep_ready(t, y, span) && self.multistep(sys, t, y, span) {
+            return Ok(());
+        }
+        let from_head = self.fsal_valid && self.fsal_y == *y && same_time(self.fsal_t, t);
+        let accepted_before = self.stats.accepted_steps;
         let mut work = *self;
         match work.run(sys, t, y, t_end) {
-            Ok(y_new) => {
+            Ok((y_new, f_start)) => {
+                if span != 0.0 {
+                    let one_step = work.stats.accepted_steps == accepted_before + 1;
+                    work.extend_history(from_head, one_step, f_start, span, t);
+                }
+                work.adams_wait = work.adams_wait.saturating_sub(1);
                 *self = work;
                 *y = y_new;
                 Ok(())
@@ -1069,6 +1217,110 @@ impl<const N: usize> Integrator<N> {
                 Err(e)
             }
         }
+    }
+
+    /// Whether the call from (t, y) over `span` can be one Adams step: the call starts at
+    /// the FSAL point of a history of four points spaced `span` apart, the explicit
+    /// methods are in use, and their last error shows that the step is set by the landing
+    /// points and not by the tolerance (as for the cheap pair).
+    #[inline]
+    fn multistep_ready(&self, t: f64, y: &SVector<f64, N>, span: f64) -> bool {
+        self.history_len >= 4
+            && self.adams_wait == 0
+            && self.forced.is_none()
+            && self.method != Method::Rodas4
+            && self.err_prev < CHEAP_TRY_BELOW
+            && self.spaced_as_history(span, t)
+            && self.fsal_valid
+            && self.fsal_y == *y
+            && same_time(self.fsal_t, t)
+    }
+
+    /// Whether a call of length `span` from `t` continues the equal spacing of the history.
+    #[inline]
+    fn spaced_as_history(&self, span: f64, t: f64) -> bool {
+        let jitter = 8.0 * f64::EPSILON * (t.abs() + span.abs());
+        (span - self.history_h).abs() <= ADAMS_SPACING * self.history_h.abs() + jitter
+    }
+
+    /// One ABM4 PECE step over the whole call. Accepted when it meets the tolerance and
+    /// its stiffness quotient, or failing that h times the bound of rho(J) at the new
+    /// point, is inside the method's stability region; otherwise nothing
+    /// but the statistics and the back-off changes, and the caller takes the Runge-Kutta
+    /// path from the same point.
+    fn multistep<S: OdeSystem<N>>(
+        &mut self,
+        sys: &S,
+        t: f64,
+        y: &mut SVector<f64, N>,
+        h: f64,
+    ) -> bool {
+        let f = [
+            self.fsal_f,
+            self.history[0],
+            self.history[1],
+            self.history[2],
+        ];
+        let st = abm4_step(sys, t, y, h, &f);
+        self.stats.rhs_evals += 2;
+        let (err, num, den) = st.norms(&self.tol, y);
+        let mut ok = st.finite(err) && err <= 1.0;
+        if self.adams_unchecked > 0 {
+            self.adams_unchecked -= 1;
+        } else if ok && !(num == 0.0 || den > 0.0 && h * h * num <= ADAMS_HRHO * ADAMS_HRHO * den) {
+            // The quotient overestimates h rho(J) where J is far from normal in the
+            // weighted basis (as for DOPRI5 in `run`): the Jacobian decides, and when it
+            // overrules the quotient, the quotient is not consulted for a while (longer
+            // each time). An instability it then misses grows the error estimate.
+            let (j, _) = sys.jacobian(t + h, &st.y_new);
+            self.stats.jacobian_evals += 1;
+            ok = h.abs() * spectral_radius_bound(&j, &self.tol, &st.y_new) <= ADAMS_HRHO;
+            if ok {
+                self.adams_unchecked = self.adams_unchecked_next;
+                self.adams_unchecked_next = (2 * self.adams_unchecked_next).min(STIFF_STEPS_MAX);
+            }
+        }
+        if ok {
+            self.stats.accepted_steps += 1;
+            self.stats.multistep_steps += 1;
+            self.adams_backoff = CHEAP_BACKOFF_MIN;
+            self.history = [f[0], f[1], f[2]];
+            self.fsal_t = t + h;
+            self.fsal_y = st.y_new;
+            self.fsal_f = st.f_new;
+            *y = st.y_new;
+            true
+        } else {
+            self.stats.rejected_steps += 1;
+            self.adams_wait = self.adams_backoff;
+            self.adams_backoff = (2 * self.adams_backoff).min(CHEAP_BACKOFF_MAX);
+            false
+        }
+    }
+
+    /// Record a successful Runge-Kutta call from t to t + `span` in the Adams history:
+    /// a call of one step adds its end point to a history spaced `span` apart that ended
+    /// at its start, or starts a new one of two points; a call of several steps leaves
+    /// only its end point.
+    fn extend_history(
+        &mut self,
+        from_head: bool,
+        one_step: bool,
+        f_start: SVector<f64, N>,
+        span: f64,
+        t: f64,
+    ) {
+        let spaced = self.spaced_as_history(span, t);
+        if !one_step {
+            self.history_len = 1;
+        } else if from_head && self.history_len >= 2 && spaced {
+            self.history = [f_start, self.history[0], self.history[1]];
+            self.history_len = (self.history_len + 1).min(4);
+        } else {
+            self.history[0] = f_start;
+            self.history_len = 2;
+        }
+        self.history_h = span;
     }
 
     fn switch_to_stiff(&mut self) {
@@ -1133,19 +1385,19 @@ impl<const N: usize> Integrator<N> {
         (100.0 * h).min(h1).min(hmax)
     }
 
-    /// The integration loop on a working copy; returns y(t_end).
+    /// The integration loop on a working copy; returns y(t_end) and f(t0, y0).
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
         t0: f64,
         y0: &SVector<f64, N>,
         t_end: f64,
-    ) -> Result<SVector<f64, N>, SolverError> {
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), SolverError> {
         if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
-            return Ok(*y0);
+            return Ok((*y0, self.fsal_f));
         }
         let dir = if t_end > t0 { 1.0 } else { -1.0 };
         let span = (t_end - t0).abs();
@@ -1165,6 +1417,7 @@ impl<const N: usize> Integrator<N> {
             }
             f
         };
+        let f_start = f0;
         // Jacobian and df/dt at the current (t, y), if already evaluated.
         let mut jac: Option<(SMatrix<f64, N, N>, SVector<f64, N>)> = None;
 
@@ -1430,7 +1683,7 @@ impl<const N: usize> Integrator<N> {
         self.fsal_t = t_end;
         self.fsal_y = y;
         self.fsal_f = f0;
-        Ok(y)
+        Ok((y, f_start))
     }
 }
 
@@ -1798,6 +2051,137 @@ mod tests {
         assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
     }
 
+    /// ABM4 with fixed steps on the Kepler orbit, started from the exact solution at the
+    /// three grid points before t = 0: global order 4.
+    #[test]
+    fn abm4_has_order_4() {
+        let k = Kepler { e: 0.5 };
+        let t_end = 2.0 * std::f64::consts::PI;
+        let error = |n: usize| {
+            let h = t_end / n as f64;
+            let f = |t: f64| k.rhs(t, &k.exact(t));
+            let mut hist = [f(0.0), f(-h), f(-2.0 * h), f(-3.0 * h)];
+            let mut y = k.exact(0.0);
+            for i in 0..n {
+                let st = abm4_step(&k, i as f64 * h, &y, h, &hist);
+                hist = [st.f_new, hist[0], hist[1], hist[2]];
+                y = st.y_new;
+            }
+            (y - k.exact(t_end)).amax()
+        };
+        let e = [error(512), error(1024), error(2048)];
+        let (p1, p2) = ((e[0] / e[1]).log2(), (e[1] / e[2]).log2());
+        println!("ABM4 Kepler e=0.5, h=2pi/512,/1024,/2048: errors {e:?}, orders {p1:.3} {p2:.3}");
+        assert!((p1 - 4.0).abs() <= 0.3, "{p1}");
+        assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
+    }
+
+    /// Milne's estimate is the local error: from the exact history, the step's error
+    /// against the exact solution and the estimate agree to leading order (ratio -> 1).
+    #[test]
+    fn abm4_milne_estimate_is_the_local_error() {
+        let k = Kepler { e: 0.5 };
+        let f = |t: f64| k.rhs(t, &k.exact(t));
+        let t0 = 0.7;
+        let ratio = |h: f64| {
+            let hist = [f(t0), f(t0 - h), f(t0 - 2.0 * h), f(t0 - 3.0 * h)];
+            let st = abm4_step(&k, t0, &k.exact(t0), h, &hist);
+            let true_err = st.y_new - k.exact(t0 + h);
+            // yc - y(t + h) ~ 19/270 (yc - yp), the estimate.
+            true_err.dot(&st.err) / st.err.norm_squared()
+        };
+        let (r1, r2) = (ratio(1e-2), ratio(2.5e-3));
+        println!("true local error / Milne estimate: {r1:.4} at h = 1e-2, {r2:.4} at h = 2.5e-3");
+        assert!((r2 - 1.0).abs() < 0.05, "{r2}");
+        assert!((r2 - 1.0).abs() < (r1 - 1.0).abs() + 1e-3, "{r1} {r2}");
+    }
+
+    /// Short calls on the non-stiff linear problem: after four Runge-Kutta calls have
+    /// built the history, the calls are single Adams steps (2 evaluations each), and the
+    /// solution stays within the tolerance of the matrix exponential.
+    #[test]
+    fn adams_takes_the_short_calls_and_meets_the_tolerance() {
+        let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
+        let y0 = V4::new(1.0, -1.0, 0.5, 2.0);
+        let run = |forced: Option<Method>| {
+            let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+            integ.force_method(forced);
+            let mut y = y0;
+            let mut worst = 0.0f64;
+            for k in 0..20_000 {
+                let (t, t_end) = (k as f64 * 1e-4, (k + 1) as f64 * 1e-4);
+                integ.advance(&prob, t, &mut y, t_end).unwrap();
+                worst = worst.max(rel_err(&y, &prob.exact(t_end, &y0)));
+            }
+            (worst, integ.stats())
+        };
+        let (worst, st) = run(None);
+        let (worst_rk, st_rk) = run(Some(Method::DormandPrince54));
+        println!("Adams: max rel err {worst:e}, {st:?}\nDOPRI5 only: {worst_rk:e}, {st_rk:?}");
+        assert!(st.multistep_steps >= 19_000, "{st:?}");
+        assert!(st.rhs_evals <= 2 * 20_000 + 200, "{st:?}");
+        assert_eq!(
+            st_rk.multistep_steps, 0,
+            "a forced method takes no Adams steps"
+        );
+        assert!(worst < 1e-6, "{worst}");
+    }
+
+    /// y' = -lambda(t) (y - sin t) + cos t, exact solution y = sin t, with lambda growing
+    /// from 10 to 2e5: the Adams steps must give way before they go unstable (h lambda
+    /// reaches 20 at the end), and RODAS4 takes over.
+    struct GrowingStiffness;
+
+    impl GrowingStiffness {
+        fn lambda(t: f64) -> f64 {
+            10.0 + 2e5 * t
+        }
+    }
+
+    impl OdeSystem<2> for GrowingStiffness {
+        fn rhs(&self, t: f64, y: &SVector<f64, 2>) -> SVector<f64, 2> {
+            let l = Self::lambda(t);
+            SVector::<f64, 2>::new(-l * (y[0] - t.sin()) + t.cos(), -y[1])
+        }
+        fn jacobian(&self, t: f64, y: &SVector<f64, 2>) -> (SMatrix<f64, 2, 2>, SVector<f64, 2>) {
+            let l = Self::lambda(t);
+            (
+                SMatrix::<f64, 2, 2>::new(-l, 0.0, 0.0, -1.0),
+                SVector::<f64, 2>::new(-2e5 * (y[0] - t.sin()) + l * t.cos() - t.sin(), 0.0),
+            )
+        }
+    }
+
+    #[test]
+    fn adams_gives_way_when_the_problem_turns_stiff() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: SVector::<f64, 2>::repeat(1e-9),
+        };
+        let mut integ = Integrator::new(tol);
+        let mut y = SVector::<f64, 2>::new(0.0, 1.0);
+        let mut worst = 0.0f64;
+        let mut adams_until = 0.0;
+        for k in 0..10_000 {
+            let (t, t_end) = (k as f64 * 1e-4, (k + 1) as f64 * 1e-4);
+            let before = integ.stats().multistep_steps;
+            integ.advance(&GrowingStiffness, t, &mut y, t_end).unwrap();
+            if integ.stats().multistep_steps > before {
+                adams_until = t_end;
+            }
+            worst = worst.max((y[0] - t_end.sin()).abs() + (y[1] - (-t_end).exp()).abs());
+        }
+        let st = integ.stats();
+        println!(
+            "growing stiffness: worst abs err {worst:e}, Adams until t = {adams_until}, {st:?}"
+        );
+        assert!(st.multistep_steps > 100, "{st:?}");
+        // h lambda = 0.8 at t = 0.04: no Adams step far beyond.
+        assert!(adams_until < 0.06, "{adams_until}");
+        assert_eq!(integ.method(), Method::Rodas4);
+        assert!(worst < 1e-5, "{worst}");
+    }
+
     /// The order conditions of the Sofroniou-Spaletta pair, written out: the weights b
     /// satisfy the eight conditions of order 4, the embedded weights bhat = b - e the four
     /// of order 3 (but not all of order 4, or the estimate would vanish).
@@ -1810,6 +2194,7 @@ mod tests {
             let t = k as f64 * 1e-4;
             integ.advance(&prob, t, &mut y, t + 1e-4).unwrap();
         }
+        assert!(integ.stats().multistep_steps > 0 && integ.history_len == 4);
         let mut bytes = Vec::new();
         integ.encode(&mut bytes);
         let mut input = bytes.as_slice();

@@ -22,7 +22,7 @@ const CASE_60HZ: [(&str, f64); 2] = [("w0", 0.58e-3), ("f_w", 60.0)];
 const GUID_AT: usize = 16;
 const GUID_LEN: usize = 38;
 const PAYLOAD_AT: usize = GUID_AT + GUID_LEN + 8;
-const PAYLOAD_LEN: usize = 561;
+const PAYLOAD_LEN: usize = 713;
 const SUM_AT: usize = PAYLOAD_AT + PAYLOAD_LEN;
 const TOTAL: usize = SUM_AT + 8;
 
@@ -206,7 +206,7 @@ fn the_serialized_layout_is_the_documented_one() {
     let bytes = bytes_at_half_a_second();
     assert_eq!(bytes.len(), TOTAL);
     assert_eq!(&bytes[..8], b"VVSTATE\0", "magic");
-    assert_eq!(bytes[8..12], 1u32.to_le_bytes(), "format version");
+    assert_eq!(bytes[8..12], 2u32.to_le_bytes(), "format version");
     assert_eq!(
         bytes[12..16],
         (GUID_LEN as u32).to_le_bytes(),
@@ -314,14 +314,19 @@ fn wrong_versions_guids_and_foreign_bytes_are_named() {
     let s = slave("foreign");
     init(&s);
 
-    let mut v2 = bytes.clone();
-    v2[8..12].copy_from_slice(&2u32.to_le_bytes());
-    reseal(&mut v2);
-    refused(
-        &s,
-        &v2,
-        &["has format version 2; this FMU reads format version 1"],
-    );
+    // Version 1 (before the solver's Adams history) and a future version 3.
+    for (version, message) in [
+        (
+            1u32,
+            "has format version 1; this FMU reads format version 2",
+        ),
+        (3, "has format version 3; this FMU reads format version 2"),
+    ] {
+        let mut other = bytes.clone();
+        other[8..12].copy_from_slice(&version.to_le_bytes());
+        reseal(&mut other);
+        refused(&s, &other, &[message]);
+    }
 
     // The same layout from an FMU with another GUID (another interface).
     let mut other = bytes.clone();
@@ -465,8 +470,23 @@ fn bad_contents_behind_a_valid_checksum_are_refused_naming_the_field() {
             put_f64(solver + 50, f64::NAN),
             vec!["solver state holds a non-finite"],
         ),
-        (put_byte(559, 2), vec!["the flag changed_since_step is 2"]),
-        (put_byte(560, 2), vec!["the flag initial_state_stale is 2"]),
+        (
+            {
+                // The length of the Adams history (at most 4 points).
+                let mut b = bytes.clone();
+                let at = PAYLOAD_AT + solver + 219;
+                b[at..at + 8].copy_from_slice(&5u64.to_le_bytes());
+                reseal(&mut b);
+                b
+            },
+            vec!["solver state holds a tolerance, error memory or counter out of its range"],
+        ),
+        (
+            put_f64(solver + 235, f64::INFINITY),
+            vec!["solver state holds a non-finite"],
+        ),
+        (put_byte(711, 2), vec!["the flag changed_since_step is 2"]),
+        (put_byte(712, 2), vec!["the flag initial_state_stale is 2"]),
     ];
     for (k, (bad, needles)) in cases.iter().enumerate() {
         let mut all = vec!["serializedState holds a bad value: "];

@@ -47,6 +47,8 @@ T0, T1 = 1.0, 2.0
 DT = 1e-4
 # relative tolerance of the FMU's integrator in the accuracy runs
 FMU_RTOL = 1e-8
+# the FMU's default tolerance (DefaultExperiment), checked on the same cases
+FMU_DEFAULT_RTOL = 1e-6
 # required agreement with the reference (the project's accuracy target)
 ACC_RTOL = 1e-4
 
@@ -368,18 +370,21 @@ def accuracy_results(fmu):
         rel, f, w0 = case
         entry = {}
         try:
-            res = simulate(fmu, start_values={"w0": w0, "f_w": f, "relative_opening": rel},
-                           relative_tolerance=FMU_RTOL)
-            entry["fmu"] = ref.analyse(as_result(res), f)
+            for key, rtol in (("fmu", FMU_RTOL), ("fmu_default", FMU_DEFAULT_RTOL)):
+                res = simulate(fmu, start_values={"w0": w0, "f_w": f, "relative_opening": rel},
+                               relative_tolerance=rtol)
+                entry[key] = ref.analyse(as_result(res), f)
         except Exception as exc:  # reported by the test of this case
             entry["error"] = f"FMU run failed: {type(exc).__name__}: {exc}"
         entry["ref"] = ref.reference_case(f, w0, relative=rel)
         results[case] = entry
 
     lines = ["Accuracy of fmu/VibratingValve.fmu against tests/python/reference.py",
-             f"(2 s runs, communication step {DT:g} s, FMU relative tolerance {FMU_RTOL:g}, "
-             f"reference DOP853 rtol 1e-11; window [{T0:g}, {T1:g}) s; required rel diff <= {ACC_RTOL:g})",
-             f"{'form':8s} {'f':>4s} {'quantity':8s} {'FMU':>18s} {'reference':>18s} {'rel diff':>9s}"]
+             f"(2 s runs, communication step {DT:g} s, FMU relative tolerance {FMU_RTOL:g} and, in the "
+             f"last column, the default {FMU_DEFAULT_RTOL:g}; reference DOP853 rtol 1e-11; "
+             f"window [{T0:g}, {T1:g}) s; required rel diff <= {ACC_RTOL:g})",
+             f"{'form':8s} {'f':>4s} {'quantity':8s} {'FMU':>18s} {'reference':>18s} {'rel diff':>9s}"
+             f" {'at ' + format(FMU_DEFAULT_RTOL, 'g'):>9s}"]
     for case, entry in results.items():
         rel, f, _ = case
         form = "relative" if rel else "paper"
@@ -387,9 +392,10 @@ def accuracy_results(fmu):
             lines.append(f"{form:8s} {f:4.0f} {entry['error']}")
             continue
         for q in QUANTITIES:
-            a, b = entry["fmu"][q], entry["ref"][q]
-            flag = "" if rel_diff(a, b) <= ACC_RTOL else "  FAIL"
-            lines.append(f"{form:8s} {f:4.0f} {q:8s} {a:18.10g} {b:18.10g} {rel_diff(a, b):9.2e}{flag}")
+            a, b, d = entry["fmu"][q], entry["ref"][q], entry["fmu_default"][q]
+            flag = "" if max(rel_diff(a, b), rel_diff(d, b)) <= ACC_RTOL else "  FAIL"
+            lines.append(f"{form:8s} {f:4.0f} {q:8s} {a:18.10g} {b:18.10g} {rel_diff(a, b):9.2e}"
+                         f" {rel_diff(d, b):9.2e}{flag}")
     table = "\n".join(lines)
     print("\n" + table)
     if REPORT_PATH.parent.is_dir():
@@ -402,9 +408,10 @@ def test_accuracy_vs_reference(accuracy_results, case):
     require_fmu()
     entry = accuracy_results[case]
     assert "error" not in entry, entry.get("error")
-    bad = {q: (entry["fmu"][q], entry["ref"][q], rel_diff(entry["fmu"][q], entry["ref"][q]))
-           for q in QUANTITIES if not rel_diff(entry["fmu"][q], entry["ref"][q]) <= ACC_RTOL}
-    assert not bad, f"{_case_id(case)}: (FMU, reference, rel diff) beyond {ACC_RTOL:g}: {bad}"
+    for key in ("fmu", "fmu_default"):
+        bad = {q: (entry[key][q], entry["ref"][q], rel_diff(entry[key][q], entry["ref"][q]))
+               for q in QUANTITIES if not rel_diff(entry[key][q], entry["ref"][q]) <= ACC_RTOL}
+        assert not bad, f"{_case_id(case)}, {key}: (FMU, reference, rel diff) beyond {ACC_RTOL:g}: {bad}"
 
 
 # ---------------------------------------------------------------------------
@@ -654,10 +661,10 @@ def test_fmu_state_get_set_and_serialize_are_bit_identical(fmu, capsys):
     assert _bits(np.vstack([first, ahead])) == _bits(uninterrupted)
     assert _bits(again) == _bits(ahead), "set back at 0.5 s, the run to 1 s differs"
 
-    # the documented frame: magic, format version 1, the GUID, 631 bytes in all
-    assert data[:8] == b"VVSTATE\0" and data[8:12] == (1).to_bytes(4, "little")
+    # the documented frame: magic, format version 2, the GUID, 783 bytes in all
+    assert data[:8] == b"VVSTATE\0" and data[8:12] == (2).to_bytes(4, "little")
     assert data[16:16 + len(md.guid)] == md.guid.encode("ascii")
-    assert len(data) == 631
+    assert len(data) == 783
 
     # a fresh instance, initialised with the defaults (no vibration): the state brings
     # the settings along
