@@ -732,7 +732,7 @@ impl Instance {
             excitation: self
                 .sim
                 .excitation
-                .from_step_start(t)
+                .over_step(t, t_end)
                 .with_input_slopes(std::mem::take(&mut self.input_slopes)),
             inputs: self.sim.settings.inputs,
         };
@@ -807,7 +807,7 @@ impl Instance {
         let sim = &self.sim;
         let step = sim
             .excitation
-            .from_step_start(sim.time)
+            .over_step(sim.time, sim.time)
             .with_input_slopes(self.input_slopes);
         let u = step.inputs_at(sim.time, &sim.settings.inputs);
         let dy = sim.valve.derivatives(&sim.y, &u);

@@ -82,15 +82,17 @@ impl Excitation {
         self.ripple_amplitude != 0.0 && self.omega_z != 0.0
     }
 
-    /// The excitation over one communication step that starts at `t0`: the phases at `t0`
-    /// are worked out once, so that the solver's stages need no sine or cosine.
-    pub fn from_step_start(&self, t0: f64) -> StepExcitation {
+    /// The excitation over one communication step from `t0` to `t1`: the phases at `t1`
+    /// are worked out once, so that the solver's stages need no sine or cosine. `t1` is
+    /// where the last stages of a Runge-Kutta step and both evaluations of an Adams step
+    /// lie, and there the phases are used as they are.
+    pub fn over_step(&self, t0: f64, t1: f64) -> StepExcitation {
         let (vibrates, ripples) = (self.vibrates(), self.ripples());
         StepExcitation {
             t0,
             slopes: Inputs::default(),
-            vibration: Oscillator::at(if vibrates { self.omega_w } else { 0.0 }, t0),
-            ripple: Oscillator::at(if ripples { self.omega_z } else { 0.0 }, t0),
+            vibration: Oscillator::at(if vibrates { self.omega_w } else { 0.0 }, t1),
+            ripple: Oscillator::at(if ripples { self.omega_z } else { 0.0 }, t1),
             w0: if vibrates { self.w0 } else { 0.0 },
             ripple_amplitude: if ripples { self.ripple_amplitude } else { 0.0 },
         }
@@ -98,12 +100,12 @@ impl Excitation {
 
     /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
     pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
-        self.from_step_start(t).inputs_at(t, u)
+        self.over_step(t, t).inputs_at(t, u)
     }
 
     /// d(w, w_dot, Q_p)/dt of the built-in excitation at time `t`.
     pub fn input_rates(&self, t: f64, u: &Inputs) -> Vector3<f64> {
-        self.from_step_start(t).input_rates(t, u)
+        self.over_step(t, t).input_rates(t, u)
     }
 }
 
@@ -112,6 +114,7 @@ impl Excitation {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Oscillator {
     omega: f64,
+    t0: f64,
     sin0: f64,
     cos0: f64,
 }
@@ -123,12 +126,21 @@ impl Oscillator {
         } else {
             (omega * t0).sin_cos()
         };
-        Oscillator { omega, sin0, cos0 }
+        Oscillator {
+            omega,
+            t0,
+            sin0,
+            cos0,
+        }
     }
 
-    /// `(sin(omega t), cos(omega t))` for `t = t0 + dt`.
+    /// `(sin(omega t), cos(omega t))`.
     #[inline]
-    fn sin_cos(&self, dt: f64) -> (f64, f64) {
+    fn sin_cos(&self, t: f64) -> (f64, f64) {
+        let dt = t - self.t0;
+        if dt == 0.0 {
+            return (self.sin0, self.cos0);
+        }
         let x = self.omega * dt;
         // Below 0.1 rad the series to x^9 and x^10 is exact to 1e-19 relative.
         let (s, c) = if x.abs() <= 0.1 {
@@ -149,7 +161,7 @@ impl Oscillator {
     }
 }
 
-/// The built-in excitation over one communication step (see [`Excitation::from_step_start`]).
+/// The built-in excitation over one communication step (see [`Excitation::over_step`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepExcitation {
     t0: f64,
@@ -183,12 +195,12 @@ impl StepExcitation {
             total.Q_p += self.slopes.Q_p * dt;
         }
         if self.w0 != 0.0 {
-            let (s, c) = self.vibration.sin_cos(t - self.t0);
+            let (s, c) = self.vibration.sin_cos(t);
             total.w += self.w0 * s;
             total.w_dot += self.w0 * self.vibration.omega * c;
         }
         if self.ripple_amplitude != 0.0 {
-            let (s, _) = self.ripple.sin_cos(t - self.t0);
+            let (s, _) = self.ripple.sin_cos(t);
             total.Q_p *= 1.0 + self.ripple_amplitude * s;
         }
         total
@@ -200,16 +212,16 @@ impl StepExcitation {
         let mut rates = Vector3::new(self.slopes.w, self.slopes.w_dot, self.slopes.Q_p);
         if self.w0 != 0.0 {
             let omega = self.vibration.omega;
-            let (s, c) = self.vibration.sin_cos(t - self.t0);
+            let (s, c) = self.vibration.sin_cos(t);
             rates[0] += self.w0 * omega * c;
             rates[1] -= self.w0 * omega * omega * s;
         }
         if self.ripple_amplitude != 0.0 {
             let omega = self.ripple.omega;
-            let (_, c) = self.ripple.sin_cos(t - self.t0);
+            let (_, c) = self.ripple.sin_cos(t);
             // The ripple multiplies the (ramped) pump flow.
             let q = u.Q_p + self.slopes.Q_p * (t - self.t0);
-            let (s, _) = self.ripple.sin_cos(t - self.t0);
+            let (s, _) = self.ripple.sin_cos(t);
             rates[2] = rates[2] * (1.0 + self.ripple_amplitude * s)
                 + q * self.ripple_amplitude * omega * c;
         }
@@ -293,8 +305,8 @@ mod tests {
         for omega in [2.0 * PI * 60.0, 2.0 * PI * 241.7, 2.0 * PI * 0.5] {
             for t0 in [0.0, 0.37, 1.9999] {
                 let o = Oscillator::at(omega, t0);
-                for dt in [0.0, 1e-7, 3.3e-5, 1e-4, 2.5e-4, 1e-3, 0.05] {
-                    let (s, c) = o.sin_cos(dt);
+                for dt in [0.0, 1e-7, 3.3e-5, 1e-4, 2.5e-4, 1e-3, 0.05, -1e-4, -2.5e-4] {
+                    let (s, c) = o.sin_cos(t0 + dt);
                     let (se, ce) = (omega * (t0 + dt)).sin_cos();
                     // Both sides carry the rounding of omega * t, a few ulps of the phase.
                     let tol = 8.0 * f64::EPSILON * (omega * (t0 + dt)).abs().max(1.0);
