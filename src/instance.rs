@@ -5,11 +5,11 @@
 //! these methods through its guard, and turns [`Status`] into `fmi2Status`. Every message
 //! goes through [`Instance::log`], prefixed with the name of the FMI function being run.
 
-use crate::model::{self, Excitation, Outputs, Settings, ValveOde};
+use crate::model::{self, Excitation, Outputs, Phases, Settings, ValveOde};
 use crate::model_description;
 use crate::physics::{self, Inputs, Params, State, Valve, NOMINAL};
 use crate::solver::{Integrator, SolverError, Tolerances, DEFAULT_MAX_STEPS};
-use crate::variables::{self, Access, Causality, Variability, Variable};
+use crate::variables::{self, Access, Causality, Type, Variability, Variable};
 
 /// `fmi2Status`, in order of severity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -219,6 +219,9 @@ pub struct Simulation {
     stop_time: Option<f64>,
     tolerance: f64,
     integrator: Integrator<4>,
+    /// The phases of the built-in excitation at `time`, when they are known (see
+    /// [`Phases`]; `Excitation::holds` tells whether they are current).
+    phases: Phases,
     /// Inputs or parameters changed since the last step: the solver's cached derivative
     /// is stale.
     changed_since_step: bool,
@@ -241,9 +244,29 @@ impl Simulation {
             stop_time: None,
             tolerance: DEFAULT_TOLERANCE,
             integrator: Integrator::new(tolerances(DEFAULT_TOLERANCE)),
+            phases: Excitation::new(&settings).phases_at(0.0),
             changed_since_step: true,
             initial_state_stale: true,
         }
+    }
+}
+
+impl Simulation {
+    /// The phases of the built-in excitation now: the carried ones if they are current.
+    fn phases_now(&self) -> Phases {
+        if self.excitation.holds(&self.phases, self.time) {
+            self.phases
+        } else {
+            self.excitation.phases_at(self.time)
+        }
+    }
+
+    /// The inputs the valve sees now, with the importer's `u` (the built-in excitation
+    /// added to them).
+    fn inputs_now(&self, u: Inputs) -> Inputs {
+        self.excitation
+            .over_step(self.time, &self.phases_now())
+            .inputs_at(self.time, &u)
     }
 }
 
@@ -507,15 +530,16 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    fn lookup(&self, vr: u32, type_name: &str) -> Result<&'static Variable, Status> {
+    fn lookup(&self, vr: u32, wanted: Type) -> Result<&'static Variable, Status> {
         match variables::by_reference(vr) {
-            Some(v) if v.type_name() == type_name => Ok(v),
+            Some(v) if v.var_type() == wanted => Ok(v),
             Some(v) => Err(self.fail(
                 Status::Error,
                 &format!(
-                    "value reference {vr} is {} \"{}\", not {type_name}",
+                    "value reference {vr} is {} \"{}\", not {}",
                     v.type_name(),
-                    v.name
+                    v.name,
+                    wanted.name()
                 ),
             )),
             None => Err(self.fail(
@@ -551,20 +575,15 @@ impl Instance {
     }
 
     fn outputs(&self) -> Outputs {
-        Outputs::new(
-            &self.sim.valve,
-            &self.sim.excitation,
-            &self.sim.settings,
-            self.sim.time,
-            &self.sim.y,
-        )
+        let u = self.sim.inputs_now(Inputs::default());
+        Outputs::new(&self.sim.valve, &self.sim.y, u.w)
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.ensure_initial_state()?;
         let outputs = self.outputs();
         for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            match self.lookup(*vr, "Real")?.access {
+            match self.lookup(*vr, Type::Real)?.access {
                 Access::Real { get, .. } => *value = get(&self.sim.settings, &outputs),
                 _ => unreachable!("lookup checked the type"),
             }
@@ -574,7 +593,7 @@ impl Instance {
 
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            match self.lookup(*vr, "Integer")?.access {
+            match self.lookup(*vr, Type::Integer)?.access {
                 Access::Integer { get, .. } => *value = get(&self.sim.settings),
                 _ => unreachable!("lookup checked the type"),
             }
@@ -584,7 +603,7 @@ impl Instance {
 
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            match self.lookup(*vr, "Boolean")?.access {
+            match self.lookup(*vr, Type::Boolean)?.access {
                 Access::Boolean { get, .. } => *value = get(&self.sim.settings),
                 _ => unreachable!("lookup checked the type"),
             }
@@ -595,7 +614,7 @@ impl Instance {
     /// There are no String variables, so any value reference is unknown.
     pub fn strings(&mut self, vrs: &[u32]) -> Outcome {
         match vrs.first() {
-            Some(vr) => Err(self.lookup(*vr, "String").err().unwrap_or(Status::Error)),
+            Some(vr) => Err(self.lookup(*vr, Type::String).err().unwrap_or(Status::Error)),
             None => Ok(Status::Ok),
         }
     }
@@ -604,7 +623,7 @@ impl Instance {
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
         let mut s = self.sim.settings;
         for (vr, value) in vrs.iter().zip(values) {
-            let v = self.lookup(*vr, "Real")?;
+            let v = self.lookup(*vr, Type::Real)?;
             self.check_settable(*vr, v)?;
             if !value.is_finite() {
                 return Err(self.fail(
@@ -632,7 +651,7 @@ impl Instance {
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
         let mut s = self.sim.settings;
         for (vr, value) in vrs.iter().zip(values) {
-            let v = self.lookup(*vr, "Integer")?;
+            let v = self.lookup(*vr, Type::Integer)?;
             self.check_settable(*vr, v)?;
             if !v.range.admits(f64::from(*value)) {
                 return Err(self.fail(
@@ -654,7 +673,7 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
         let mut s = self.sim.settings;
         for (vr, value) in vrs.iter().zip(values) {
-            let v = self.lookup(*vr, "Boolean")?;
+            let v = self.lookup(*vr, Type::Boolean)?;
             self.check_settable(*vr, v)?;
             if let Access::Boolean { set, .. } = v.access {
                 set(&mut s, *value);
@@ -727,12 +746,12 @@ impl Instance {
             self.sim.integrator.invalidate_cache();
             self.sim.changed_since_step = false;
         }
+        let exc = &self.sim.excitation;
+        let phases = exc.phases_after(&self.sim.phases, self.sim.time, t_end);
         let ode = ValveOde {
             valve: &self.sim.valve,
-            excitation: self
-                .sim
-                .excitation
-                .over_step(t, t_end)
+            excitation: exc
+                .over_step(t, &phases)
                 .with_input_slopes(std::mem::take(&mut self.input_slopes)),
             inputs: self.sim.settings.inputs,
         };
@@ -743,6 +762,7 @@ impl Instance {
             Ok(()) => {
                 self.sim.y = y;
                 self.sim.time = t_end;
+                self.sim.phases = phases;
                 Ok(Status::Ok)
             }
             Err(e) => {
@@ -762,7 +782,7 @@ impl Instance {
         let mut scratch = self.sim.settings;
         scratch.inputs = self.input_slopes;
         for ((vr, order), value) in vrs.iter().zip(orders).zip(values) {
-            let v = self.lookup(*vr, "Real")?;
+            let v = self.lookup(*vr, Type::Real)?;
             if v.causality != Causality::Input {
                 return Err(self.fail(
                     Status::Error,
@@ -807,7 +827,7 @@ impl Instance {
         let sim = &self.sim;
         let step = sim
             .excitation
-            .over_step(sim.time, sim.time)
+            .over_step(sim.time, &sim.phases_now())
             .with_input_slopes(self.input_slopes);
         let u = step.inputs_at(sim.time, &sim.settings.inputs);
         let dy = sim.valve.derivatives(&sim.y, &u);
@@ -823,7 +843,7 @@ impl Instance {
             chain(&jt),
         ];
         for ((vr, order), value) in vrs.iter().zip(orders).zip(values.iter_mut()) {
-            let v = self.lookup(*vr, "Real")?;
+            let v = self.lookup(*vr, Type::Real)?;
             let Some(k) = OUTPUT_ORDER.iter().position(|n| *n == v.name) else {
                 return Err(self.fail(
                     Status::Error,
@@ -858,7 +878,7 @@ impl Instance {
     ) -> Outcome {
         self.ensure_initial_state()?;
         let sim = &self.sim;
-        let u = sim.excitation.inputs_at(sim.time, &sim.settings.inputs);
+        let u = sim.inputs_now(sim.settings.inputs);
         let (jv, jt) = sim.valve.flow_jacobian(&sim.y, u.w);
         // Columns: X, V, p1, p2, w, w_dot, Q_p. Rows: OUTPUT_ORDER.
         let unit = |i: usize| {
@@ -877,7 +897,7 @@ impl Instance {
         const KNOWNS: [&str; 7] = ["X", "V", "p1", "p2", "w", "w_dot", "Q_p"];
         let mut columns = Vec::with_capacity(knowns.len());
         for vr in knowns {
-            let v = self.lookup(*vr, "Real")?;
+            let v = self.lookup(*vr, Type::Real)?;
             match KNOWNS.iter().position(|n| *n == v.name) {
                 Some(c) => columns.push(c),
                 None => {
@@ -892,7 +912,7 @@ impl Instance {
             }
         }
         for (vr, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
-            let v = self.lookup(*vr, "Real")?;
+            let v = self.lookup(*vr, Type::Real)?;
             let Some(r) = OUTPUT_ORDER.iter().position(|n| *n == v.name) else {
                 return Err(self.fail(
                     Status::Error,
@@ -978,11 +998,13 @@ impl Instance {
 ///    299      9  stop_time: 0 or 1 (defined), then the value (f64, 0 when undefined)
 ///    308      8  tolerance (f64)
 ///    316    395  integrator (Integrator::encode, src/solver.rs)
-///    711      1  changed_since_step (0 or 1)
-///    712      1  initial_state_stale (0 or 1)
-///    713         end
+///    711     64  phases: omega, t, sin, cos (f64) of the vibration, then of the ripple
+///    775      8  phases: turns since worked out afresh (i64)
+///    783      1  changed_since_step (0 or 1)
+///    784      1  initial_state_stale (0 or 1)
+///    785         end
 /// ```
-pub const PAYLOAD_LEN: usize = 713;
+pub const PAYLOAD_LEN: usize = 785;
 
 impl Simulation {
     /// Append the payload (see [`PAYLOAD_LEN`]) to `out`.
@@ -1002,6 +1024,7 @@ impl Simulation {
             stop_time,
             tolerance,
             integrator,
+            phases,
             changed_since_step,
             initial_state_stale,
         } = *self;
@@ -1069,6 +1092,9 @@ impl Simulation {
         f(out, stop_time.unwrap_or(0.0));
         f(out, tolerance);
         integrator.encode(out);
+        let (parts, turns) = phases.to_parts();
+        parts.iter().flatten().for_each(|x| f(out, *x));
+        out.extend_from_slice(&i64::from(turns).to_le_bytes());
         flag(out, changed_since_step);
         flag(out, initial_state_stale);
     }
@@ -1194,6 +1220,16 @@ impl Simulation {
                 "solver configuration (step limit, forced method) is not this FMU's".into(),
             );
         }
+        let mut parts = [[0.0; 4]; 2];
+        for (part, what) in parts.iter_mut().zip(["vibration phase", "ripple phase"]) {
+            for x in part.iter_mut() {
+                *x = r.f64(what)?;
+            }
+        }
+        let turns = r.i64("phase turns")?;
+        let turns = u32::try_from(turns)
+            .map_err(|_| format!("the excitation phases were turned {turns} times"))?;
+        let phases = Phases::from_parts(parts, turns)?;
         let changed_since_step = r.flag("changed_since_step")?;
         let initial_state_stale = r.flag("initial_state_stale")?;
         if !r.rest.is_empty() {
@@ -1213,6 +1249,7 @@ impl Simulation {
             stop_time,
             tolerance,
             integrator,
+            phases,
             changed_since_step,
             initial_state_stale,
         })
@@ -1304,7 +1341,8 @@ impl<'a> Reader<'a> {
 /// ```text
 /// offset     bytes  field
 ///      0         8  magic "VVSTATE\0"
-///      8         4  format version (u32), 2 (1 had no Adams history in the solver)
+///      8         4  format version (u32), 2 (1 had neither the solver's Adams history
+///                      nor the excitation phases)
 ///     12         4  g (u32)
 ///     16         g  the GUID of the FMU that wrote it, ASCII (38 bytes)
 ///   16+g         8  n (u64)
@@ -1429,8 +1467,9 @@ const OUTPUT_ORDER: [&str; 6] = ["p1", "p2", "X", "V", "Q_v", "Q_t"];
 
 /// Are the outputs and the state derivative finite at `(t, y)`?
 fn finite_model(valve: &Valve, excitation: &Excitation, s: &Settings, t: f64, y: &State) -> bool {
-    let o = Outputs::new(valve, excitation, s, t, y);
-    let f = valve.derivatives(y, &excitation.inputs_at(t, &s.inputs));
+    let u = excitation.inputs_at(t, &s.inputs);
+    let o = Outputs::new(valve, y, u.w);
+    let f = valve.derivatives(y, &u);
     [o.p1, o.p2, o.X, o.V, o.Q_v, o.Q_t]
         .iter()
         .all(|x| x.is_finite())

@@ -82,32 +82,145 @@ impl Excitation {
         self.ripple_amplitude != 0.0 && self.omega_z != 0.0
     }
 
-    /// The excitation over one communication step from `t0` to `t1`: the phases at `t1`
-    /// are worked out once, so that the solver's stages need no sine or cosine. `t1` is
-    /// where the last stages of a Runge-Kutta step and both evaluations of an Adams step
-    /// lie, and there the phases are used as they are.
-    pub fn over_step(&self, t0: f64, t1: f64) -> StepExcitation {
-        let (vibrates, ripples) = (self.vibrates(), self.ripples());
+    /// The angular frequencies of the vibration and the ripple, 0 for one that is off.
+    fn omegas(&self) -> (f64, f64) {
+        (
+            if self.vibrates() { self.omega_w } else { 0.0 },
+            if self.ripples() { self.omega_z } else { 0.0 },
+        )
+    }
+
+    /// The phases at `t`, worked out afresh.
+    pub fn phases_at(&self, t: f64) -> Phases {
+        let (omega_w, omega_z) = self.omegas();
+        Phases {
+            vibration: Oscillator::at(omega_w, t),
+            ripple: Oscillator::at(omega_z, t),
+            turns: 0,
+        }
+    }
+
+    /// Whether `p` are this excitation's phases at `t`.
+    pub fn holds(&self, p: &Phases, t: f64) -> bool {
+        let (omega_w, omega_z) = self.omegas();
+        p.vibration.t0 == t
+            && p.ripple.t0 == t
+            && p.vibration.omega == omega_w
+            && p.ripple.omega == omega_z
+    }
+
+    /// The phases at `t1`: those at `t0`, `p`, turned by the series, or worked out afresh
+    /// when `p` are not this excitation's at `t0`, are due to be, or the turn exceeds
+    /// 0.1 rad.
+    pub fn phases_after(&self, p: &Phases, t0: f64, t1: f64) -> Phases {
+        if self.holds(p, t0)
+            && p.turns < PHASE_REFRESH
+            && p.vibration.small_turn_to(t1)
+            && p.ripple.small_turn_to(t1)
+        {
+            Phases {
+                vibration: p.vibration.turned_to(t1),
+                ripple: p.ripple.turned_to(t1),
+                turns: p.turns + 1,
+            }
+        } else {
+            self.phases_at(t1)
+        }
+    }
+
+    /// The excitation over one communication step from `t0`, with `p1`, the phases at its
+    /// end: there lie the last stages of a Runge-Kutta step and both evaluations of an
+    /// Adams step, which use the phases as they are; the other stages need no sine or
+    /// cosine either.
+    pub fn over_step(&self, t0: f64, p1: &Phases) -> StepExcitation {
         StepExcitation {
             t0,
             slopes: Inputs::default(),
-            vibration: Oscillator::at(if vibrates { self.omega_w } else { 0.0 }, t1),
-            ripple: Oscillator::at(if ripples { self.omega_z } else { 0.0 }, t1),
-            w0: if vibrates { self.w0 } else { 0.0 },
-            ripple_amplitude: if ripples { self.ripple_amplitude } else { 0.0 },
+            vibration: p1.vibration,
+            ripple: p1.ripple,
+            w0: if self.vibrates() { self.w0 } else { 0.0 },
+            ripple_amplitude: if self.ripples() {
+                self.ripple_amplitude
+            } else {
+                0.0
+            },
         }
     }
 
     /// The inputs the valve sees at time `t`: the importer's plus the built-in excitation.
     pub fn inputs_at(&self, t: f64, u: &Inputs) -> Inputs {
-        self.over_step(t, t).inputs_at(t, u)
+        self.over_step(t, &self.phases_at(t)).inputs_at(t, u)
     }
 
     /// d(w, w_dot, Q_p)/dt of the built-in excitation at time `t`.
     pub fn input_rates(&self, t: f64, u: &Inputs) -> Vector3<f64> {
-        self.over_step(t, t).input_rates(t, u)
+        self.over_step(t, &self.phases_at(t)).input_rates(t, u)
     }
 }
+
+/// Steps after which carried phases are worked out afresh (see [`Phases`]).
+pub const PHASE_REFRESH: u32 = 64;
+
+/// The phases of the built-in excitation at one time, carried from one communication step
+/// to the next so that a step needs no sine or cosine: each step turns them by `omega h`
+/// with the series of [`Oscillator`], which costs an ulp or two of rounding, and every
+/// [`PHASE_REFRESH`] steps they are worked out afresh with `sin_cos`. (The phase
+/// `omega t` itself carries the rounding of the product, about 1e-13 rad at t = 2 s and
+/// 60 Hz, more than the turns add.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Phases {
+    vibration: Oscillator,
+    ripple: Oscillator,
+    /// Turns since they were last worked out afresh.
+    turns: u32,
+}
+
+impl Phases {
+    /// `[omega, t, sin, cos]` of the vibration and of the ripple, and the turns, for the
+    /// serialized FMU state.
+    pub fn to_parts(&self) -> ([[f64; 4]; 2], u32) {
+        let o = |x: &Oscillator| [x.omega, x.t0, x.sin0, x.cos0];
+        ([o(&self.vibration), o(&self.ripple)], self.turns)
+    }
+
+    /// The inverse of [`Phases::to_parts`]. The parts must be phases: finite, at most
+    /// [`PHASE_REFRESH`] turns, and each sine and cosine within 1e-9 of those of
+    /// `omega t`, so that a crafted state cannot slip in a wrong excitation.
+    pub fn from_parts(parts: [[f64; 4]; 2], turns: u32) -> Result<Phases, String> {
+        let o = |[omega, t0, sin0, cos0]: [f64; 4], what: &str| {
+            let exact = Oscillator::at(omega, t0);
+            let ok = [omega, t0, sin0, cos0].iter().all(|x| x.is_finite())
+                && (sin0 - exact.sin0).abs() <= 1e-9
+                && (cos0 - exact.cos0).abs() <= 1e-9;
+            if ok {
+                Ok(Oscillator {
+                    omega,
+                    t0,
+                    sin0,
+                    cos0,
+                })
+            } else {
+                Err(format!(
+                    "the {what} phase (omega {omega}, t {t0}, sin {sin0}, cos {cos0}) is not \
+                     sin and cos of omega t"
+                ))
+            }
+        };
+        if turns > PHASE_REFRESH {
+            return Err(format!(
+                "the excitation phases were turned {turns} times, more than {PHASE_REFRESH}"
+            ));
+        }
+        Ok(Phases {
+            vibration: o(parts[0], "vibration")?,
+            ripple: o(parts[1], "ripple")?,
+            turns,
+        })
+    }
+}
+
+/// The largest angle (rad) for which [`Oscillator`] uses its series.
+const SERIES_BOUND: f64 = 0.1;
 
 /// `sin(omega t)` and `cos(omega t)` near a time `t0` where they are known, by the angle-sum
 /// formulas with the Taylor series of `sin` and `cos` of the small angle `omega (t - t0)`.
@@ -134,6 +247,26 @@ impl Oscillator {
         }
     }
 
+    /// Whether the turn to `t1` is small enough for the series.
+    fn small_turn_to(&self, t1: f64) -> bool {
+        (self.omega * (t1 - self.t0)).abs() <= SERIES_BOUND
+    }
+
+    /// The oscillator anchored at `t1` instead.
+    fn turned_to(&self, t1: f64) -> Oscillator {
+        let (sin0, cos0) = if self.omega == 0.0 {
+            (0.0, 1.0)
+        } else {
+            self.sin_cos(t1)
+        };
+        Oscillator {
+            omega: self.omega,
+            t0: t1,
+            sin0,
+            cos0,
+        }
+    }
+
     /// `(sin(omega t), cos(omega t))`.
     #[inline]
     fn sin_cos(&self, t: f64) -> (f64, f64) {
@@ -143,7 +276,7 @@ impl Oscillator {
         }
         let x = self.omega * dt;
         // Below 0.1 rad the series to x^9 and x^10 is exact to 1e-19 relative.
-        let (s, c) = if x.abs() <= 0.1 {
+        let (s, c) = if x.abs() <= SERIES_BOUND {
             let x2 = x * x;
             let s = x
                 * (1.0
@@ -276,9 +409,10 @@ pub struct Outputs {
 }
 
 impl Outputs {
-    pub fn new(valve: &Valve, excitation: &Excitation, s: &Settings, t: f64, y: &State) -> Self {
-        let u = excitation.inputs_at(t, &s.inputs);
-        let flows = valve.flows(y, u.w);
+    /// The outputs at state `y` with the body at displacement `w` (which enters through
+    /// the relative opening only).
+    pub fn new(valve: &Valve, y: &State, w: f64) -> Self {
+        let flows = valve.flows(y, w);
         Outputs {
             p1: y[physics::P1],
             p2: y[physics::P2],

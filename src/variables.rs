@@ -191,13 +191,39 @@ pub struct Variable {
     pub access: Access,
 }
 
-impl Variable {
-    pub fn type_name(&self) -> &'static str {
-        match self.access {
-            Access::Real { .. } => "Real",
-            Access::Integer { .. } => "Integer",
-            Access::Boolean { .. } => "Boolean",
+/// The FMI 2.0 type of a variable (`String` has no variables here, but an importer can
+/// still ask for one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Type {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl Type {
+    /// The name of the type's element in modelDescription.xml.
+    pub fn name(self) -> &'static str {
+        match self {
+            Type::Real => "Real",
+            Type::Integer => "Integer",
+            Type::Boolean => "Boolean",
+            Type::String => "String",
         }
+    }
+}
+
+impl Variable {
+    pub fn var_type(&self) -> Type {
+        match self.access {
+            Access::Real { .. } => Type::Real,
+            Access::Integer { .. } => Type::Integer,
+            Access::Boolean { .. } => Type::Boolean,
+        }
+    }
+
+    pub fn type_name(&self) -> &'static str {
+        self.var_type().name()
     }
 }
 

@@ -70,7 +70,12 @@ impl Series {
     }
 }
 
-fn check(what: &str, o: Outcome, messages: &std::cell::RefCell<Vec<String>>) -> Result<(), String> {
+/// `what` is formatted only on failure (the step loop passes `format_args!`).
+fn check(
+    what: impl std::fmt::Display,
+    o: Outcome,
+    messages: &std::cell::RefCell<Vec<String>>,
+) -> Result<(), String> {
     match o {
         Ok(_) => Ok(()),
         Err(_) => Err(format!("{what} failed: {}", messages.borrow().join("; "))),
@@ -99,14 +104,14 @@ pub fn simulate(
     };
     for (name, value) in &run.reals {
         check(
-            &format!("setting {name}"),
+            format_args!("setting {name}"),
             inst.set_real(&[vr(name)?], &[*value]),
             &messages,
         )?;
     }
     for (name, value) in &run.booleans {
         check(
-            &format!("setting {name}"),
+            format_args!("setting {name}"),
             inst.set_boolean(&[vr(name)?], &[*value]),
             &messages,
         )?;
@@ -145,7 +150,7 @@ pub fn simulate(
             series.x.push(y[2]);
         }
         check(
-            &format!("the step at t = {}", k as f64 * h),
+            format_args!("the step at t = {}", k as f64 * h),
             inst.do_step(k as f64 * h, h),
             &messages,
         )?;
