@@ -2,6 +2,8 @@
 each, 10 kHz output) solved by the Rust model (one core) and by SciPy's solve_ivp (DOP853)
 on the same equations (tests/python/reference.py), side by side in one run, each scored
 against a SciPy reference at rtol 1e-11 on the p2 amplitude at the forcing frequency.
+The Rust times are medians of several runs, on one core and on all cores (rayon, as the
+`paper` and `sweep` commands run their cases); SciPy runs on one core.
 SciPy is run at several tolerances; the ratio is taken at the SciPy tolerance whose worst
 error is nearest above the Rust one (equal or better accuracy for Rust).
 
@@ -9,6 +11,7 @@ Run from the repository root, after `cargo build --release`, with the test venv:
     target/test-venv/bin/python benches/study_vs_scipy.py
 """
 import json
+import statistics
 import subprocess
 import sys
 import time
@@ -33,23 +36,39 @@ def scipy_run(rtol):
     return time.perf_counter() - start, amps
 
 
-def main():
+RUST_RUNS = 7
+
+
+def rust_runs():
+    """Median times of RUST_RUNS runs of `vibrating_valve study-bench`: one core (the 21
+    cases one after the other) and all cores (rayon), and the amplitudes of the last run."""
     exe = REPO / "target" / "release" / "vibrating_valve"
-    out = subprocess.run([str(exe), "study-bench"], capture_output=True, text=True, check=True).stdout
-    lines = [json.loads(x) for x in out.splitlines() if x.strip()]
-    rust_time = lines[-1]["total_seconds"]
-    rust = [x["p2_amp"] for x in lines[:-1]]
+    one, par = [], []
+    for _ in range(RUST_RUNS):
+        out = subprocess.run([str(exe), "study-bench"], capture_output=True, text=True,
+                             check=True).stdout
+        lines = [json.loads(x) for x in out.splitlines() if x.strip()]
+        one.append(lines[-1]["total_seconds"])
+        par.append(lines[-1]["parallel_seconds"])
+        threads = lines[-1]["threads"]
+        amps = [x["p2_amp"] for x in lines[:-1]]
+    return statistics.median(one), statistics.median(par), threads, amps
+
+
+def main():
+    rust_time, rust_par, threads, rust = rust_runs()
     _, truth = scipy_run(1e-11)
     err = lambda amps: max(abs(a - b) / b for a, b in zip(amps, truth))  # noqa: E731
     rust_err = err(rust)
-    print(f"Rust (FMU code in-process, one core, default rtol 1e-6): {rust_time:.3f} s, "
+    print(f"Rust (FMU code in-process, default rtol 1e-6, medians of {RUST_RUNS} runs): "
+          f"{rust_time:.3f} s on one core, {rust_par:.3f} s on {threads} threads; "
           f"worst relative error of the p2 amplitude {rust_err:.2e}")
     best = None
-    for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+    for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 5e-10, 2e-10, 1e-10):
         t, amps = scipy_run(rtol)
         e = err(amps)
         print(f"SciPy DOP853 rtol {rtol:.0e}: {t:.3f} s, worst relative error {e:.2e}, "
-              f"Rust is {t / rust_time:.0f}x faster")
+              f"Rust (one core) is {t / rust_time:.0f}x faster")
         if e >= rust_err and (best is None or e < best[1]):
             best = (rtol, e, t)
     if best is None:
@@ -57,7 +76,8 @@ def main():
     else:
         rtol, e, t = best
         print(f"at equal or better accuracy (SciPy rtol {rtol:.0e}, error {e:.2e} >= {rust_err:.2e}): "
-              f"Rust is {t / rust_time:.0f}x faster")
+              f"Rust is {t / rust_time:.0f}x faster on one core, {t / rust_par:.0f}x on "
+              f"{threads} threads (SciPy: one core)")
 
 
 if __name__ == "__main__":

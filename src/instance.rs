@@ -575,7 +575,7 @@ impl Instance {
     }
 
     fn outputs(&self) -> Outputs {
-        let u = self.sim.inputs_now(Inputs::default());
+        let u = self.sim.inputs_now(self.sim.settings.inputs);
         Outputs::new(&self.sim.valve, &self.sim.y, u.w)
     }
 
@@ -614,7 +614,10 @@ impl Instance {
     /// There are no String variables, so any value reference is unknown.
     pub fn strings(&mut self, vrs: &[u32]) -> Outcome {
         match vrs.first() {
-            Some(vr) => Err(self.lookup(*vr, Type::String).err().unwrap_or(Status::Error)),
+            Some(vr) => Err(self
+                .lookup(*vr, Type::String)
+                .err()
+                .unwrap_or(Status::Error)),
             None => Ok(Status::Ok),
         }
     }
@@ -997,14 +1000,14 @@ impl Instance {
 ///    291      8  start_time (f64)
 ///    299      9  stop_time: 0 or 1 (defined), then the value (f64, 0 when undefined)
 ///    308      8  tolerance (f64)
-///    316    395  integrator (Integrator::encode, src/solver.rs)
-///    711     64  phases: omega, t, sin, cos (f64) of the vibration, then of the ripple
-///    775      8  phases: turns since worked out afresh (i64)
-///    783      1  changed_since_step (0 or 1)
-///    784      1  initial_state_stale (0 or 1)
-///    785         end
+///    316    427  integrator (Integrator::encode, src/solver.rs)
+///    743     64  phases: omega, t, sin, cos (f64) of the vibration, then of the ripple
+///    807      8  phases: turns since worked out afresh (i64)
+///    815      1  changed_since_step (0 or 1)
+///    816      1  initial_state_stale (0 or 1)
+///    817         end
 /// ```
-pub const PAYLOAD_LEN: usize = 785;
+pub const PAYLOAD_LEN: usize = 817;
 
 impl Simulation {
     /// Append the payload (see [`PAYLOAD_LEN`]) to `out`.

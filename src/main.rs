@@ -85,28 +85,46 @@ struct SweepArgs {
 }
 
 fn study_bench() -> Result<(), String> {
+    use rayon::prelude::*;
     use vibrating_valve::study::{simulate, Run};
     let c_k2 = variables::defaults().params.c_k2;
+    let cases: Vec<(f64, f64, f64)> = TABLE3
+        .iter()
+        .flat_map(|&(f, w0)| [0.5, 1.0, 2.0].map(|factor| (f, w0, factor)))
+        .collect();
+    let run = |&(f, w0, factor): &(f64, f64, f64)| {
+        simulate(
+            &Run::vibration(f, w0).with("c_k2", c_k2 * factor),
+            2.0,
+            1e-4,
+            1.0,
+            None,
+        )
+    };
+    // One core, case after case, then all cores (rayon), as the study commands run them;
+    // after a warm-up run of the first case (page faults of the first allocations).
+    run(&cases[0])?;
     let start = std::time::Instant::now();
-    for (f, w0) in TABLE3 {
-        for factor in [0.5, 1.0, 2.0] {
-            let t0 = std::time::Instant::now();
-            let s = simulate(
-                &Run::vibration(f, w0).with("c_k2", c_k2 * factor),
-                2.0,
-                1e-4,
-                1.0,
-                None,
-            )?;
-            let seconds = t0.elapsed().as_secs_f64();
-            println!(
-                "{{\"f\": {f}, \"w0\": {w0}, \"c_k2_factor\": {factor}, \"p2_amp\": {:.10e}, \"p2_mean\": {:.10e}, \"seconds\": {seconds:e}}}",
-                s.p2_amplitude(f),
-                s.means().1
-            );
-        }
+    for case in &cases {
+        let t0 = std::time::Instant::now();
+        let s = run(case)?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let (f, w0, factor) = *case;
+        println!(
+            "{{\"f\": {f}, \"w0\": {w0}, \"c_k2_factor\": {factor}, \"p2_amp\": {:.10e}, \"p2_mean\": {:.10e}, \"seconds\": {seconds:e}}}",
+            s.p2_amplitude(f),
+            s.means().1
+        );
     }
-    println!("{{\"total_seconds\": {:e}}}", start.elapsed().as_secs_f64());
+    let one_core = start.elapsed().as_secs_f64();
+    let start = std::time::Instant::now();
+    let all: Result<Vec<_>, String> = cases.par_iter().map(run).collect();
+    std::hint::black_box(all?);
+    let all_cores = start.elapsed().as_secs_f64();
+    println!(
+        "{{\"total_seconds\": {one_core:e}, \"parallel_seconds\": {all_cores:e}, \"threads\": {}}}",
+        rayon::current_num_threads()
+    );
     Ok(())
 }
 

@@ -17,7 +17,7 @@
 //! tolerance, set the step (a co-simulation step far shorter than the dynamics need):
 //!
 //! * the Sofroniou-Spaletta 4(3) pair (FSAL, 4 new evaluations), for calls of one step;
-//! * Adams-Bashforth-Moulton 4 in PECE mode (2 evaluations, Milne's error estimate), for
+//! * Adams-Bashforth-Moulton 5 in PECE mode (2 evaluations, Milne's error estimate), for
 //!   a run of equally long calls of one step each: the calls' end points are the grid and
 //!   their FSAL derivatives the history. LSODA uses Adams methods the same way.
 //!
@@ -52,11 +52,11 @@
 //!   is the next proposal (or the landing step, if shorter) and rho(J) the
 //!   upper bound [`spectral_radius_bound`] of the Jacobian RODAS4 already has.
 //!   The thresholds 3.25 / 2.5 and the step counts give the hysteresis.
-//! * Adams steps: taken when the call starts at the end of four equally spaced
+//! * Adams steps: taken when the call starts at the end of five equally spaced
 //!   points (spacing = the call's length, to 1e-9 plus round-off), the explicit methods
 //!   are in use and the last Runge-Kutta error was below 0.01. A step is accepted when
 //!   Milne's estimate is `<= 1` and its stiffness quotient h ||f(yc) - f(yp)|| /
-//!   ||yc - yp|| is at most 0.8, or, failing that, h rho(J) is (after which the
+//!   ||yc - yp|| is at most 0.6, or, failing that, h rho(J) is (after which the
 //!   quotient is skipped for 5, 10, ... 320 steps). A rejected Adams step costs its two
 //!   evaluations: the call is redone by the Runge-Kutta path from the same point, and
 //!   Adams steps wait 16, 32, ... 4096 calls.
@@ -260,29 +260,44 @@ const SS43: Ss43Tableau = Ss43Tableau {
     ],
 };
 
-/// Adams-Bashforth-Moulton of order 4 in PECE mode on an equidistant grid ([HNW I]
-/// III.1, eq. (1.5) and (1.8), and III.7 for Milne's device). With the derivatives
-/// `f_n, f_{n-1}, f_{n-2}, f_{n-3}` at the last four grid points:
+/// Adams-Bashforth-Moulton of order 5 in PECE mode on an equidistant grid ([HNW I]
+/// III.1, Tables 1.1 and 1.2, and III.7 for Milne's device). With the derivatives
+/// `f_n, ..., f_{n-4}` at the last five grid points:
 ///
 /// ```text
-/// predictor (Adams-Bashforth, 4 steps):  yp = y_n + h sum_j P_j f_{n-j}
-/// corrector (Adams-Moulton, 3 steps):    yc = y_n + h (C_0 f(t_n + h, yp) + sum_j C_{j+1} f_{n-j})
-/// local error of yc (Milne):             yc - y(t_n + h) ~ -19/270 (yc - yp)
+/// predictor (Adams-Bashforth, 5 steps):  yp = y_n + h sum_j P_j f_{n-j}
+/// corrector (Adams-Moulton, 4 steps):    yc = y_n + h (C_0 f(t_n + h, yp) + sum_j C_{j+1} f_{n-j})
+/// local error of yc (Milne):             yc - y(t_n + h) ~ 27/502 (yc - yp)
 /// ```
 ///
-/// The error constants are 251/720 (predictor) and -19/720 (corrector), whence 19/270.
-/// Each step costs two evaluations: f(t_n + h, yp) and f(t_n + h, yc), the latter being
-/// the next step's `f_n`.
-struct Abm4Coefficients {
-    predictor: [f64; 4],
-    corrector: [f64; 4],
+/// The error constants are 95/288 (predictor) and -3/160 (corrector), whence
+/// (3/160) / (95/288 + 3/160) = 27/502. Each step costs two evaluations, f(t_n + h, yp)
+/// and f(t_n + h, yc), the latter being the next step's `f_n`.
+struct AbmCoefficients {
+    predictor: [f64; ABM_STEPS],
+    corrector: [f64; ABM_STEPS],
     milne: f64,
 }
 
-const ABM4: Abm4Coefficients = Abm4Coefficients {
-    predictor: [55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0],
-    corrector: [9.0 / 24.0, 19.0 / 24.0, -5.0 / 24.0, 1.0 / 24.0],
-    milne: 19.0 / 270.0,
+/// Grid points an Adams step uses.
+const ABM_STEPS: usize = 5;
+
+const ABM5: AbmCoefficients = AbmCoefficients {
+    predictor: [
+        1901.0 / 720.0,
+        -2774.0 / 720.0,
+        2616.0 / 720.0,
+        -1274.0 / 720.0,
+        251.0 / 720.0,
+    ],
+    corrector: [
+        251.0 / 720.0,
+        646.0 / 720.0,
+        -264.0 / 720.0,
+        106.0 / 720.0,
+        -19.0 / 720.0,
+    ],
+    milne: 27.0 / 502.0,
 };
 
 /// RODAS4 coefficients: the method RODAS of [HW II] Sect. VI.4, transcribed
@@ -407,11 +422,11 @@ const CHEAP_TRY_BELOW: f64 = 0.01;
 const CHEAP_BACKOFF_MIN: u32 = 16;
 const CHEAP_BACKOFF_MAX: u32 = 4096;
 /// Bound of the stiffness quotient h ||f(yc) - f(yp)|| / ||yc - yp|| (an estimate of
-/// h lambda) of an Adams step. The stability region of ABM4 in PECE mode reaches -1.285
-/// on the negative real axis and 0.90 along the rays at 120 to 180 degrees (roots of its
-/// characteristic polynomial, computed for this choice); 0.8 keeps the damped modes
+/// h lambda) of an Adams step. The stability region of ABM5 in PECE mode reaches -0.947
+/// on the negative real axis and 0.69 along the rays at 100 to 180 degrees (roots of its
+/// characteristic polynomial, computed for this choice); 0.6 keeps the damped modes
 /// inside it.
-const ADAMS_HRHO: f64 = 0.8;
+const ADAMS_HRHO: f64 = 0.6;
 /// Relative deviation of a call's length from the spacing of the Adams history that
 /// still counts as equal spacing, on top of the round-off of a length computed as a
 /// difference of two times (importers such as FMPy pass `t_{n+1} - t_n`, which jitters
@@ -702,28 +717,28 @@ fn ss43_step<const N: usize, S: OdeSystem<N>>(
     }
 }
 
-/// One ABM4 PECE step of (signed) size `h` from (t, y) on an equidistant grid, where
-/// `f = [f_n, f_{n-1}, f_{n-2}, f_{n-3}]`; 2 evaluations of `rhs`. The error is Milne's
-/// estimate, and the "last stage" is the predicted point, so that [`ExplicitStep::norms`]
-/// gives the stiffness quotient h ||f(yc) - f(yp)|| / ||yc - yp||.
+/// One ABM5 PECE step of (signed) size `h` from (t, y) on an equidistant grid, where
+/// `f = [f_n, ..., f_{n-4}]`; 2 evaluations of `rhs`. The error is Milne's estimate, and
+/// the "last stage" is the predicted point, so that [`ExplicitStep::norms`] gives the
+/// stiffness quotient h ||f(yc) - f(yp)|| / ||yc - yp||.
 #[inline]
-fn abm4_step<const N: usize, S: OdeSystem<N>>(
+fn abm5_step<const N: usize, S: OdeSystem<N>>(
     sys: &S,
     t: f64,
     y: &SVector<f64, N>,
     h: f64,
-    f: &[SVector<f64, N>; 4],
+    f: &[SVector<f64, N>; ABM_STEPS],
 ) -> ExplicitStep<N> {
-    let (p, c) = (&ABM4.predictor, &ABM4.corrector);
+    let (p, c) = (&ABM5.predictor, &ABM5.corrector);
     let t1 = t + h;
-    let yp = y + (f[0] * p[0] + f[1] * p[1] + f[2] * p[2] + f[3] * p[3]) * h;
+    let yp = y + (f[0] * p[0] + f[1] * p[1] + f[2] * p[2] + f[3] * p[3] + f[4] * p[4]) * h;
     let fp = sys.rhs(t1, &yp);
-    let yc = y + (fp * c[0] + f[0] * c[1] + f[1] * c[2] + f[2] * c[3]) * h;
+    let yc = y + (fp * c[0] + f[0] * c[1] + f[1] * c[2] + f[2] * c[3] + f[3] * c[4]) * h;
     let fc = sys.rhs(t1, &yc);
     ExplicitStep {
         y_new: yc,
         f_new: fc,
-        err: (yc - yp) * ABM4.milne,
+        err: (yc - yp) * ABM5.milne,
         y_last: yp,
         k_last: fp,
     }
@@ -864,11 +879,11 @@ pub struct Integrator<const N: usize> {
     /// Steps to wait before the cheap pair is tried again, and the next wait.
     cheap_wait: u32,
     cheap_backoff: u32,
-    /// Derivatives `f_{n-1}, f_{n-2}, f_{n-3}` at the grid points before the FSAL point
+    /// Derivatives `f_{n-1}, ..., f_{n-4}` at the grid points before the FSAL point
     /// `fsal_t` (whose derivative `fsal_f` is `f_n`), spaced `history_h` apart (signed).
-    history: [SVector<f64, N>; 3],
+    history: [SVector<f64, N>; ABM_STEPS - 1],
     history_h: f64,
-    /// Equally spaced points known, the FSAL point included (0 to 4).
+    /// Equally spaced points known, the FSAL point included (0 to `ABM_STEPS`).
     history_len: u8,
     /// Calls to wait before Adams steps are tried again, and the next wait.
     adams_wait: u32,
@@ -901,7 +916,7 @@ impl<const N: usize> Integrator<N> {
             nonstiff_switches: 0,
             cheap_wait: 0,
             cheap_backoff: CHEAP_BACKOFF_MIN,
-            history: [SVector::zeros(); 3],
+            history: [SVector::zeros(); ABM_STEPS - 1],
             history_h: 0.0,
             history_len: 0,
             adams_wait: 0,
@@ -1097,7 +1112,7 @@ impl<const N: usize> Integrator<N> {
         let adams_unchecked_next = u32_of(input, "Adams counter")?;
         let history_len = u32_of(input, "Adams history length")?;
         let history_h = f(input, "Adams spacing")?;
-        let mut history = [SVector::<f64, N>::zeros(); 3];
+        let mut history = [SVector::<f64, N>::zeros(); ABM_STEPS - 1];
         for v in history.iter_mut() {
             *v = vector(input, "Adams history")?;
         }
@@ -1128,7 +1143,7 @@ impl<const N: usize> Integrator<N> {
             && adams_wait <= CHEAP_BACKOFF_MAX
             && (STIFF_STEPS..=STIFF_STEPS_MAX).contains(&adams_unchecked_next)
             && adams_unchecked <= STIFF_STEPS_MAX
-            && history_len <= 4
+            && history_len as usize <= ABM_STEPS
             && (fsal_valid || history_len == 0);
         if !in_range {
             return Err(
@@ -1220,12 +1235,12 @@ impl<const N: usize> Integrator<N> {
     }
 
     /// Whether the call from (t, y) over `span` can be one Adams step: the call starts at
-    /// the FSAL point of a history of four points spaced `span` apart, the explicit
+    /// the FSAL point of a history of five points spaced `span` apart, the explicit
     /// methods are in use, and their last error shows that the step is set by the landing
     /// points and not by the tolerance (as for the cheap pair).
     #[inline]
     fn multistep_ready(&self, t: f64, y: &SVector<f64, N>, span: f64) -> bool {
-        self.history_len >= 4
+        self.history_len as usize >= ABM_STEPS
             && self.adams_wait == 0
             && self.forced.is_none()
             && self.method != Method::Rodas4
@@ -1243,7 +1258,7 @@ impl<const N: usize> Integrator<N> {
         (span - self.history_h).abs() <= ADAMS_SPACING * self.history_h.abs() + jitter
     }
 
-    /// One ABM4 PECE step over the whole call. Accepted when it meets the tolerance and
+    /// One ABM5 PECE step over the whole call. Accepted when it meets the tolerance and
     /// its stiffness quotient, or failing that h times the bound of rho(J) at the new
     /// point, is inside the method's stability region; otherwise nothing
     /// but the statistics and the back-off changes, and the caller takes the Runge-Kutta
@@ -1255,13 +1270,9 @@ impl<const N: usize> Integrator<N> {
         y: &mut SVector<f64, N>,
         h: f64,
     ) -> bool {
-        let f = [
-            self.fsal_f,
-            self.history[0],
-            self.history[1],
-            self.history[2],
-        ];
-        let st = abm4_step(sys, t, y, h, &f);
+        let [f1, f2, f3, f4] = self.history;
+        let f = [self.fsal_f, f1, f2, f3, f4];
+        let st = abm5_step(sys, t, y, h, &f);
         self.stats.rhs_evals += 2;
         let (err, num, den) = st.norms(&self.tol, y);
         let mut ok = st.finite(err) && err <= 1.0;
@@ -1284,7 +1295,7 @@ impl<const N: usize> Integrator<N> {
             self.stats.accepted_steps += 1;
             self.stats.multistep_steps += 1;
             self.adams_backoff = CHEAP_BACKOFF_MIN;
-            self.history = [f[0], f[1], f[2]];
+            self.history = [f[0], f[1], f[2], f[3]];
             self.fsal_t = t + h;
             self.fsal_y = st.y_new;
             self.fsal_f = st.f_new;
@@ -1314,8 +1325,9 @@ impl<const N: usize> Integrator<N> {
         if !one_step {
             self.history_len = 1;
         } else if from_head && self.history_len >= 2 && spaced {
-            self.history = [f_start, self.history[0], self.history[1]];
-            self.history_len = (self.history_len + 1).min(4);
+            let [f1, f2, f3, _] = self.history;
+            self.history = [f_start, f1, f2, f3];
+            self.history_len = (self.history_len + 1).min(ABM_STEPS as u8);
         } else {
             self.history[0] = f_start;
             self.history_len = 2;
@@ -2051,52 +2063,60 @@ mod tests {
         assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
     }
 
-    /// ABM4 with fixed steps on the Kepler orbit, started from the exact solution at the
-    /// three grid points before t = 0: global order 4.
+    /// ABM5 with fixed steps on the Kepler orbit (e = 0.2, where the errors are in their
+    /// asymptotic range), started from the exact solution at the
+    /// four grid points before t = 0: global order 5.
     #[test]
-    fn abm4_has_order_4() {
-        let k = Kepler { e: 0.5 };
+    fn abm5_has_order_5() {
+        let k = Kepler { e: 0.2 };
         let t_end = 2.0 * std::f64::consts::PI;
         let error = |n: usize| {
             let h = t_end / n as f64;
             let f = |t: f64| k.rhs(t, &k.exact(t));
-            let mut hist = [f(0.0), f(-h), f(-2.0 * h), f(-3.0 * h)];
+            let mut hist = [f(0.0), f(-h), f(-2.0 * h), f(-3.0 * h), f(-4.0 * h)];
             let mut y = k.exact(0.0);
             for i in 0..n {
-                let st = abm4_step(&k, i as f64 * h, &y, h, &hist);
-                hist = [st.f_new, hist[0], hist[1], hist[2]];
+                let st = abm5_step(&k, i as f64 * h, &y, h, &hist);
+                hist = [st.f_new, hist[0], hist[1], hist[2], hist[3]];
                 y = st.y_new;
             }
             (y - k.exact(t_end)).amax()
         };
         let e = [error(512), error(1024), error(2048)];
         let (p1, p2) = ((e[0] / e[1]).log2(), (e[1] / e[2]).log2());
-        println!("ABM4 Kepler e=0.5, h=2pi/512,/1024,/2048: errors {e:?}, orders {p1:.3} {p2:.3}");
-        assert!((p1 - 4.0).abs() <= 0.3, "{p1}");
-        assert!((p2 - 4.0).abs() <= 0.3, "{p2}");
+        println!("ABM5 Kepler e=0.2, h=2pi/512,/1024,/2048: errors {e:?}, orders {p1:.3} {p2:.3}");
+        assert!((p1 - 5.0).abs() <= 0.3, "{p1}");
+        assert!((p2 - 5.0).abs() <= 0.3, "{p2}");
     }
 
     /// Milne's estimate is the local error: from the exact history, the step's error
     /// against the exact solution and the estimate agree to leading order (ratio -> 1).
     #[test]
-    fn abm4_milne_estimate_is_the_local_error() {
+    fn abm5_milne_estimate_is_the_local_error() {
         let k = Kepler { e: 0.5 };
         let f = |t: f64| k.rhs(t, &k.exact(t));
         let t0 = 0.7;
         let ratio = |h: f64| {
-            let hist = [f(t0), f(t0 - h), f(t0 - 2.0 * h), f(t0 - 3.0 * h)];
-            let st = abm4_step(&k, t0, &k.exact(t0), h, &hist);
+            let hist = [
+                f(t0),
+                f(t0 - h),
+                f(t0 - 2.0 * h),
+                f(t0 - 3.0 * h),
+                f(t0 - 4.0 * h),
+            ];
+            let st = abm5_step(&k, t0, &k.exact(t0), h, &hist);
             let true_err = st.y_new - k.exact(t0 + h);
-            // yc - y(t + h) ~ 19/270 (yc - yp), the estimate.
+            // yc - y(t + h) ~ 27/502 (yc - yp), the estimate.
             true_err.dot(&st.err) / st.err.norm_squared()
         };
-        let (r1, r2) = (ratio(1e-2), ratio(2.5e-3));
-        println!("true local error / Milne estimate: {r1:.4} at h = 1e-2, {r2:.4} at h = 2.5e-3");
+        // (Below h = 5e-3 the local error, of order h^6, is near the rounding of y.)
+        let (r1, r2) = (ratio(4e-2), ratio(1e-2));
+        println!("true local error / Milne estimate: {r1:.4} at h = 4e-2, {r2:.4} at h = 1e-2");
         assert!((r2 - 1.0).abs() < 0.05, "{r2}");
         assert!((r2 - 1.0).abs() < (r1 - 1.0).abs() + 1e-3, "{r1} {r2}");
     }
 
-    /// Short calls on the non-stiff linear problem: after four Runge-Kutta calls have
+    /// Short calls on the non-stiff linear problem: after five Runge-Kutta calls have
     /// built the history, the calls are single Adams steps (2 evaluations each), and the
     /// solution stays within the tolerance of the matrix exponential.
     #[test]
@@ -2194,7 +2214,7 @@ mod tests {
             let t = k as f64 * 1e-4;
             integ.advance(&prob, t, &mut y, t + 1e-4).unwrap();
         }
-        assert!(integ.stats().multistep_steps > 0 && integ.history_len == 4);
+        assert!(integ.stats().multistep_steps > 0 && integ.history_len as usize == ABM_STEPS);
         let mut bytes = Vec::new();
         integ.encode(&mut bytes);
         let mut input = bytes.as_slice();

@@ -22,7 +22,7 @@ const CASE_60HZ: [(&str, f64); 2] = [("w0", 0.58e-3), ("f_w", 60.0)];
 const GUID_AT: usize = 16;
 const GUID_LEN: usize = 38;
 const PAYLOAD_AT: usize = GUID_AT + GUID_LEN + 8;
-const PAYLOAD_LEN: usize = 713;
+const PAYLOAD_LEN: usize = 817;
 const SUM_AT: usize = PAYLOAD_AT + PAYLOAD_LEN;
 const TOTAL: usize = SUM_AT + 8;
 
@@ -472,10 +472,10 @@ fn bad_contents_behind_a_valid_checksum_are_refused_naming_the_field() {
         ),
         (
             {
-                // The length of the Adams history (at most 4 points).
+                // The length of the Adams history (at most 5 points).
                 let mut b = bytes.clone();
                 let at = PAYLOAD_AT + solver + 219;
-                b[at..at + 8].copy_from_slice(&5u64.to_le_bytes());
+                b[at..at + 8].copy_from_slice(&6u64.to_le_bytes());
                 reseal(&mut b);
                 b
             },
@@ -485,8 +485,27 @@ fn bad_contents_behind_a_valid_checksum_are_refused_naming_the_field() {
             put_f64(solver + 235, f64::INFINITY),
             vec!["solver state holds a non-finite"],
         ),
-        (put_byte(711, 2), vec!["the flag changed_since_step is 2"]),
-        (put_byte(712, 2), vec!["the flag initial_state_stale is 2"]),
+        (
+            // The sine of the vibration's phase, no longer sin(omega t).
+            put_f64(743 + 16, 0.25),
+            vec!["the vibration phase", "is not sin and cos of omega t"],
+        ),
+        (
+            put_f64(743 + 32 + 8, f64::NAN),
+            vec!["the ripple phase", "is not sin and cos of omega t"],
+        ),
+        (
+            {
+                let mut b = bytes.clone();
+                let at = PAYLOAD_AT + 807;
+                b[at..at + 8].copy_from_slice(&65i64.to_le_bytes());
+                reseal(&mut b);
+                b
+            },
+            vec!["the excitation phases were turned 65 times, more than 64"],
+        ),
+        (put_byte(815, 2), vec!["the flag changed_since_step is 2"]),
+        (put_byte(816, 2), vec!["the flag initial_state_stale is 2"]),
     ];
     for (k, (bad, needles)) in cases.iter().enumerate() {
         let mut all = vec!["serializedState holds a bad value: "];
