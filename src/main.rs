@@ -402,6 +402,11 @@ struct PumpPulsationArgs {
     /// Throttle linearisation: tangent (R = 2 dp/Q) or secant (R = dp/Q, seed eq. 14).
     #[arg(long, default_value = "tangent")]
     linearisation: Linearisation,
+    /// What loads the line: throttle (the resistance R of eq. 14, as the paper) or valve
+    /// (the whole valve linearised at its steady state: c_k1 with the leakage, the valve,
+    /// c_k2 with the throttle; a complex impedance per harmonic).
+    #[arg(long, default_value = "throttle")]
+    load: String,
     /// Number of harmonics.
     #[arg(long, default_value_t = 5)]
     count: usize,
@@ -529,6 +534,34 @@ fn pump_pulsation(a: &PumpPulsationArgs) -> Result<(), String> {
         line.quarter_wavelength(flow.fundamental),
         line.blocked_resonance(1)
     );
+    let harmonics = match a.load.to_ascii_lowercase().as_str() {
+        "throttle" => pressure_harmonics(&flow, &line, |_| r.into()),
+        "valve" => {
+            println!(
+                "load (--load valve): the line ends in the valve itself, its impedance \
+                 p1/Q_p linearised at the steady state, not R"
+            );
+            let run = vibrating_valve::study::Run::default();
+            let failure = std::cell::RefCell::new(None);
+            let h = pressure_harmonics(&flow, &line, |f| {
+                vibrating_valve::study::sweep::pump_impedance(&run, f)
+                    .map(|z| z.0)
+                    .unwrap_or_else(|e| {
+                        *failure.borrow_mut() = Some(e);
+                        f64::NAN.into()
+                    })
+            });
+            if let Some(e) = failure.into_inner() {
+                return Err(format!("the valve's impedance: {e}"));
+            }
+            h
+        }
+        other => {
+            return Err(format!(
+                "unknown --load '{other}' (expected throttle or valve)"
+            ))
+        }
+    };
     println!(
         "\n{:>3} {:>10} {:>13} {:>13} {:>15} {:>9} {:>11} {:>11}",
         "K",
@@ -540,7 +573,7 @@ fn pump_pulsation(a: &PumpPulsationArgs) -> Result<(), String> {
         "|p_K| [Pa]",
         "|p_K| [bar]"
     );
-    for h in pressure_harmonics(&flow, &line, r).iter().take(a.count) {
+    for h in harmonics.iter().take(a.count) {
         println!(
             "{:>3} {:>10.3} {:>13.4e} {:>13.5} {:>15.4e} {:>9.2} {:>11.2} {:>11.6}",
             h.order,

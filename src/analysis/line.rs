@@ -144,14 +144,24 @@ impl HydraulicLine {
     /// numerator and denominator multiplied by `cos(kL)`, so that nothing is infinite at
     /// `kL = pi/2`. `r = f64::INFINITY` is the blocked end, `Z = -j Zc cot(kL)`.
     pub fn input_impedance(&self, r: f64, f: f64) -> Complex<f64> {
-        let zc = self.characteristic_impedance();
-        let (s, c) = self.electrical_length(f).sin_cos();
         if r.is_infinite() {
+            let zc = self.characteristic_impedance();
+            let (s, c) = self.electrical_length(f).sin_cos();
             return Complex::new(0.0, -zc * c / s);
         }
-        let num = Complex::new(r * c, zc * s);
-        let den = Complex::new(zc * c, r * s);
-        num / den * zc
+        self.input_impedance_loaded(Complex::new(r, 0.0), f)
+    }
+
+    /// Input impedance [Pa s/m3] at frequency `f` [Hz] of the line loaded by the complex
+    /// impedance `z_load` [Pa s/m3]: eq. 13 with `R` replaced by `Z_L`,
+    /// `Zc (Z_L cos(kL) + j Zc sin(kL)) / (Zc cos(kL) + j Z_L sin(kL))`. A load that is
+    /// not a pure resistance is, for example, the valve itself: the compliance of its
+    /// volumes shunts the pump flow ([`crate::study::sweep::pump_impedance`]).
+    pub fn input_impedance_loaded(&self, z_load: Complex<f64>, f: f64) -> Complex<f64> {
+        let zc = self.characteristic_impedance();
+        let (s, c) = self.electrical_length(f).sin_cos();
+        let j = Complex::new(0.0, 1.0);
+        (z_load * c + j * (zc * s)) / (j * z_load * s + zc * c) * zc
     }
 
     /// Seed eq. 13 as printed:
@@ -180,11 +190,12 @@ pub struct PressureHarmonic {
 }
 
 /// The pressure harmonics `|p_K| = |q_K| |Z_K|` (seed eq. 17) of the flow ripple `flow`
-/// fed into `line` loaded by `r` [Pa s/m3].
+/// fed into `line` loaded by `load(f)` [Pa s/m3] at each harmonic's frequency `f` [Hz]:
+/// the resistance `R` of seed eq. 14 (`|_| R.into()`), or a complex load impedance.
 pub fn pressure_harmonics(
     flow: &FlowSeries,
     line: &HydraulicLine,
-    r: f64,
+    load: impl Fn(f64) -> Complex<f64>,
 ) -> Vec<PressureHarmonic> {
     flow.harmonics
         .iter()
@@ -192,7 +203,7 @@ pub fn pressure_harmonics(
         .map(|(i, h)| {
             let order = i + 1;
             let frequency = flow.frequency(order);
-            let impedance = line.input_impedance(r, frequency);
+            let impedance = line.input_impedance_loaded(load(frequency), frequency);
             PressureHarmonic {
                 order,
                 frequency,
@@ -344,11 +355,40 @@ mod tests {
         );
     }
 
+    /// With a complex load: a real one is eq. 13 itself, a vanishing line is the load, and
+    /// a quarter-wave line inverts it, `Z = Zc^2 / Z_L` (the classic transformer, an
+    /// independent closed form).
+    #[test]
+    fn a_complex_load_is_transformed_as_by_a_transmission_line() {
+        let line = HydraulicLine::default();
+        let zc = line.characteristic_impedance();
+        let f = 321.0;
+        let real = line.input_impedance_loaded(R.into(), f);
+        assert!((real - line.input_impedance(R, f)).norm() <= 1e-12 * real.norm());
+        let z_load = Complex::new(3e9, -7e9);
+        let none = HydraulicLine {
+            length: 0.0,
+            ..line
+        };
+        assert!((none.input_impedance_loaded(z_load, f) - z_load).norm() <= 1e-12 * z_load.norm());
+        let quarter = line.quarter_wavelength(f);
+        let qw = HydraulicLine {
+            length: quarter,
+            ..line
+        };
+        let inverted = Complex::new(zc * zc, 0.0) / z_load;
+        let z = qw.input_impedance_loaded(z_load, f);
+        assert!(
+            (z - inverted).norm() <= 1e-9 * inverted.norm(),
+            "{z} vs {inverted}"
+        );
+    }
+
     #[test]
     fn pressure_harmonics_are_flow_times_impedance() {
         let flow = KinematicPump::new(PumpKind::Vane, 10, 1450.0, 1.2e-4).harmonics(5);
         let line = HydraulicLine::default();
-        let p = pressure_harmonics(&flow, &line, R);
+        let p = pressure_harmonics(&flow, &line, |_| R.into());
         assert_eq!(p.len(), 5);
         for h in &p {
             let z = line.input_impedance(R, h.order as f64 * 1450.0 * 10.0 / 60.0);
@@ -360,7 +400,7 @@ mod tests {
             length: 0.0,
             ..line
         };
-        let p0 = pressure_harmonics(&flow, &none, R);
+        let p0 = pressure_harmonics(&flow, &none, |_| R.into());
         assert!(rel(p0[0].pressure, R * 2.0 * 1.2e-4 / 99.0) < 1e-12);
     }
 }

@@ -429,6 +429,55 @@ mod tests {
         }
     }
 
+    /// Seed eq. 13 and 17 for a short line loaded by the valve (its network linearised at
+    /// the steady state, [`pump_impedance`]) against a time-domain run of the FMU's code fed
+    /// the same ripple, which is the valve without a line. "Short" has to be short against
+    /// more than the quarter wavelength (1.3 m at 242 Hz): the line's inertance
+    /// `omega rho L / A` must be small against the valve's `|Z_L|`, which its volume `c_k1`
+    /// makes small (about 2e8 Pa s/m3), so that `L` of a few cm is not. As `L` halves, the
+    /// difference halves (first order in `L`), down to the 1e-3 of the linearisation.
+    #[test]
+    fn a_short_line_into_the_valve_agrees_with_the_time_domain_run() {
+        use crate::analysis::line::{pressure_harmonics, HydraulicLine};
+        use crate::analysis::pump::FlowSeries;
+        let delta = 0.05;
+        let q_p = 1.2e-4;
+        let f = crate::model::ripple_frequency(10, 1450.0);
+        let s = simulate(
+            &Run::default().with("ripple_delta", delta),
+            4.0,
+            1e-5,
+            1.0,
+            None,
+        )
+        .unwrap();
+        let n = s.whole_periods(f);
+        let p1_time_domain = crate::analysis::harmonic_amplitude(&s.p1[s.p1.len() - n..], s.dt, f);
+        // The built-in ripple is the first harmonic q1 = delta/2 Q_p.
+        let flow = FlowSeries::given(q_p, f, &[(0.5 * delta * q_p, 0.0)]);
+        let valve = |f: f64| pump_impedance(&Run::default(), f).unwrap().0;
+        let mut rels = Vec::new();
+        for length in [1.6e-3, 8e-4, 4e-4, 2e-4, 1e-4, 2.5e-5] {
+            let line = HydraulicLine {
+                length,
+                ..HydraulicLine::default()
+            };
+            let p1 = pressure_harmonics(&flow, &line, valve)[0].pressure;
+            let rel = (p1 - p1_time_domain).abs() / p1_time_domain;
+            println!(
+                "L = {length} m (kL = {:.1e} rad): eq. 17 {p1:.2} Pa, time domain \
+                 {p1_time_domain:.2} Pa, rel diff {rel:.2e}",
+                line.electrical_length(f)
+            );
+            rels.push(rel);
+        }
+        for pair in rels[..5].windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!((1.6..=2.4).contains(&ratio), "{rels:?}");
+        }
+        assert!(rels[5] < 2e-3, "{rels:?}");
+    }
+
     /// At a small amplitude (1 micrometre) the time-domain sweep agrees with the
     /// linearised frequency response in both opening forms, to 1e-3 (the nonlinearity
     /// left at that amplitude), and each point equals a single run of the same case.
