@@ -85,9 +85,12 @@ Q_t = C_q1 A_a sqrt(2/rho) root(p2)
 root(x) = sign(x) sqrt(|x|) for |x| >= p_reg, else sqrt(p_reg) r (5 - r^2)/4 with r = x/p_reg
 </pre>
 <p>The solver inside the FMU is adaptive (Dormand-Prince 5(4), switching to the L-stable
-Rosenbrock method RODAS4 when the problem turns stiff); its relative tolerance comes from
-<code>fmi2SetupExperiment</code> (default {tol}). Inputs are held constant over each
-communication step.</p>
+Rosenbrock method RODAS4 when the problem turns stiff; while the communication steps are
+shorter than the dynamics need, a 4(3) Runge-Kutta pair or, over equally long steps, the
+5th-order Adams-Bashforth-Moulton predictor-corrector takes them); its relative tolerance
+comes from <code>fmi2SetupExperiment</code> (default {tol}). Every step lands on its
+communication point. Inputs are held constant over each communication step, or ramp at the
+slopes of <code>fmi2SetRealInputDerivatives</code>.</p>
 <h2>Variables</h2>
 <table><tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
 {rows}</table>
