@@ -378,6 +378,23 @@ pub fn run(out: &Path, progress: bool) -> Result<String, String> {
             }
         );
 
+        // The pump part by seed eq. 17, with the valve as the load.
+        let q1 = 0.5 * vane_delta(Z) * crate::variables::defaults().inputs.Q_p;
+        let eq17 = q1
+            * super::sweep::pump_impedance(&pump.case.run, f_pump)?
+                .1
+                .norm();
+        let _ = writeln!(
+            report,
+            "The pump part by seed eq. 17, |p| = |q| |Z|, with the flow harmonic q = delta/2 Q_p of the \
+             built-in ripple and, for Z, the valve itself, p2/Q_p of its network linearised at the steady \
+             state (no line between pump and valve): {:.5} bar at z n/60, against {:.5} bar in the \
+             pump-only run ({:.2e} relative). The superposition below uses the pump-only run.\n",
+            eq17 * 1e-5,
+            p1 * 1e-5,
+            (eq17 - p1).abs() / p1
+        );
+
         // Figs. 11-13: superposition against the full run.
         let _ = writeln!(
             report,
