@@ -91,13 +91,25 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn run(lib: &Library, tolerance: Option<f64>) -> Run {
+/// How the vibration reaches the FMU.
+#[derive(Clone, Copy, PartialEq)]
+enum Drive {
+    /// The built-in vibration (`w0`, `f_w`): the importer only steps.
+    BuiltIn,
+    /// The importer sets `w` and `w_dot` before every step and reads `p1`, `p2`, `X` after
+    /// it, as a co-simulation master with input arrays does.
+    Inputs,
+}
+
+fn run(lib: &Library, tolerance: Option<f64>, drive: Drive) -> Run {
     let slave =
         Slave::instantiate(lib, "bench", &model_description::guid(), false).expect("instantiate");
-    assert_eq!(
-        slave.set_real(&[vr("w0"), vr("f_w")], &[0.58e-3, 60.0]),
-        fmi2OK
-    );
+    let (w0, omega) = (0.58e-3, 2.0 * std::f64::consts::PI * 60.0);
+    if drive == Drive::BuiltIn {
+        assert_eq!(slave.set_real(&[vr("w0"), vr("f_w")], &[w0, 60.0]), fmi2OK);
+    }
+    let (inputs, outputs) = ([vr("w"), vr("w_dot")], [vr("p1"), vr("p2"), vr("X")]);
+    let mut y = [0.0; 3];
     assert_eq!(slave.initialize(tolerance, 0.0, Some(2.0)), fmi2OK);
     // Turn on the solver statistics only to read the RHS count at the end.
     let h = 1e-4;
@@ -105,7 +117,15 @@ fn run(lib: &Library, tolerance: Option<f64>) -> Run {
     let allocations_before = ALLOCATIONS.load(Relaxed);
     let start = Instant::now();
     for k in 0..steps {
-        let status = slave.do_step(k as f64 * h, h);
+        let t = k as f64 * h;
+        if drive == Drive::Inputs {
+            let (s, c) = (omega * t).sin_cos();
+            assert_eq!(slave.set_real(&inputs, &[w0 * s, w0 * omega * c]), fmi2OK);
+        }
+        let status = slave.do_step(t, h);
+        if drive == Drive::Inputs {
+            assert_eq!(slave.get_real(&outputs, &mut y), fmi2OK);
+        }
         if status != fmi2OK {
             panic!("fmi2DoStep failed: {:?}", slave.messages());
         }
@@ -152,17 +172,27 @@ fn main() {
     );
     println!("allocation counter check: fmi2Instantiate made {during} heap allocations (the counter sees the FMU)");
     println!("case: Table 2, Table 3 60 Hz (w0 = 0.58 mm), 2 s, communication step 1e-4 s, medians of 15 runs\n");
+    println!("built-in: the vibration from w0 and f_w, the importer only calls fmi2DoStep;");
+    println!("inputs:   w and w_dot set before and p1, p2, X read after every step (input arrays),\n          the time of those calls included\n");
     println!(
-        "{:>12} {:>14} {:>12} {:>16} {:>18}",
-        "tolerance", "ns/fmi2DoStep", "RHS/step", "real-time factor", "allocations/step"
+        "{:>9} {:>12} {:>14} {:>12} {:>16} {:>18}",
+        "drive", "tolerance", "ns/fmi2DoStep", "RHS/step", "real-time factor", "allocations/step"
     );
-    for tolerance in [None, Some(1e-8)] {
-        let runs: Vec<Run> = (0..15).map(|_| run(&lib, tolerance)).collect();
+    for (drive, tolerance) in [
+        (Drive::BuiltIn, None),
+        (Drive::BuiltIn, Some(1e-8)),
+        (Drive::Inputs, None),
+    ] {
+        let runs: Vec<Run> = (0..15).map(|_| run(&lib, tolerance, drive)).collect();
         let label = tolerance
             .map(|t| format!("{t:e}"))
             .unwrap_or_else(|| "default 1e-6".into());
+        let drive_label = match drive {
+            Drive::BuiltIn => "built-in",
+            Drive::Inputs => "inputs",
+        };
         println!(
-            "{label:>12} {:>14.1} {:>12.2} {:>16.0} {:>18.3}",
+            "{drive_label:>9} {label:>12} {:>14.1} {:>12.2} {:>16.0} {:>18.3}",
             median(runs.iter().map(|r| r.ns_per_step).collect()),
             median(runs.iter().map(|r| r.rhs_per_step).collect()),
             median(runs.iter().map(|r| r.real_time_factor).collect()),

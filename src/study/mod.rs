@@ -6,6 +6,7 @@ pub mod sweep;
 
 use crate::analysis::{harmonic_amplitude, mean};
 use crate::instance::{Instance, Outcome};
+use crate::physics;
 use crate::variables::by_name;
 
 /// One run of the model: the parameters that differ from their start values, by name.
@@ -129,7 +130,7 @@ pub fn simulate(
     check("initialisation", inst.exit_initialization_mode(), &messages)?;
     let steps = (t_end / h).round() as usize;
     let first = (record_from / h).round() as usize;
-    let outputs = [vr("p1")?, vr("p2")?, vr("X")?];
+
     let mut series = Series {
         t0: first as f64 * h,
         dt: h,
@@ -137,17 +138,14 @@ pub fn simulate(
         p2: Vec::with_capacity(steps - first),
         x: Vec::with_capacity(steps - first),
     };
-    let mut y = [0.0; 3];
     for k in 0..steps {
         if k >= first {
-            check(
-                "reading the outputs",
-                inst.get_real(&outputs, &mut y),
-                &messages,
-            )?;
-            series.p1.push(y[0]);
-            series.p2.push(y[1]);
-            series.x.push(y[2]);
+            // The outputs p1, p2 and X are the state (what fmi2GetReal returns, which a
+            // test checks, without its lookups).
+            let y = inst.state();
+            series.p1.push(y[physics::P1]);
+            series.p2.push(y[physics::P2]);
+            series.x.push(y[physics::X]);
         }
         check(
             format_args!("the step at t = {}", k as f64 * h),
@@ -171,6 +169,36 @@ mod tests {
         assert!((p2 * 1e-5 - 21.902).abs() < 0.0005, "{p2}");
         assert!((x * 1e3 - 3.0130).abs() < 0.00005, "{x}");
         assert!(s.p2_amplitude(60.0) < 1e-6);
+    }
+
+    /// The series hold, bit for bit, what fmi2GetReal returns for p1, p2 and X after each
+    /// step of the same run.
+    #[test]
+    fn the_series_are_what_get_real_returns() {
+        let run = Run::vibration(60.0, 0.58e-3).with_flag("relative_opening", true);
+        let s = simulate(&run, 0.05, 1e-4, 0.0, None).unwrap();
+        let mut inst = Instance::new("check", Box::new(|_, _, _| {}), false);
+        for (name, value) in &run.reals {
+            inst.set_real(&[by_name(name).unwrap().0], &[*value])
+                .unwrap();
+        }
+        for (name, value) in &run.booleans {
+            inst.set_boolean(&[by_name(name).unwrap().0], &[*value])
+                .unwrap();
+        }
+        inst.setup_experiment(None, 0.0, Some(0.05)).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        let vrs = ["p1", "p2", "X"].map(|n| by_name(n).unwrap().0);
+        let mut y = [0.0; 3];
+        for k in 0..s.p2.len() {
+            inst.get_real(&vrs, &mut y).unwrap();
+            assert_eq!(
+                y.map(f64::to_bits),
+                [s.p1[k], s.p2[k], s.x[k]].map(f64::to_bits)
+            );
+            inst.do_step(k as f64 * 1e-4, 1e-4).unwrap();
+        }
     }
 
     #[test]
