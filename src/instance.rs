@@ -751,13 +751,13 @@ impl Instance {
         }
         let exc = &self.sim.excitation;
         let phases = exc.phases_after(&self.sim.phases, self.sim.time, t_end);
-        let ode = ValveOde {
-            valve: &self.sim.valve,
-            excitation: exc
-                .over_step(t, &phases)
+        let ode = ValveOde::new(
+            &self.sim.valve,
+            exc.over_step(t, &phases)
                 .with_input_slopes(std::mem::take(&mut self.input_slopes)),
-            inputs: self.sim.settings.inputs,
-        };
+            self.sim.settings.inputs,
+            t_end,
+        );
         let mut y = self.sim.y;
         match self.sim.integrator.advance(&ode, t, &mut y, t_end) {
             // The solver checks that f(t_end, y) is finite, and p1' and p2' are finite only

@@ -365,20 +365,45 @@ impl StepExcitation {
 /// The ODE of one communication step: the valve with the importer's inputs held constant
 /// and the built-in excitation running.
 pub struct ValveOde<'a> {
-    pub valve: &'a Valve,
-    pub excitation: StepExcitation,
-    pub inputs: Inputs,
+    valve: &'a Valve,
+    excitation: StepExcitation,
+    inputs: Inputs,
+    /// The end of the step, and the inputs the valve sees there: the last stages of a
+    /// Runge-Kutta step and both evaluations of an Adams step lie at `t1`.
+    t1: f64,
+    inputs_at_t1: Inputs,
+}
+
+impl<'a> ValveOde<'a> {
+    /// The step ending at `t1`, with the excitation over it and the importer's `inputs`.
+    pub fn new(valve: &'a Valve, excitation: StepExcitation, inputs: Inputs, t1: f64) -> Self {
+        ValveOde {
+            valve,
+            excitation,
+            inputs,
+            t1,
+            inputs_at_t1: excitation.inputs_at(t1, &inputs),
+        }
+    }
+
+    #[inline(always)]
+    fn inputs_at(&self, t: f64) -> Inputs {
+        if t == self.t1 {
+            self.inputs_at_t1
+        } else {
+            self.excitation.inputs_at(t, &self.inputs)
+        }
+    }
 }
 
 impl OdeSystem<4> for ValveOde<'_> {
     #[inline]
     fn rhs(&self, t: f64, y: &State) -> State {
-        self.valve
-            .derivatives(y, &self.excitation.inputs_at(t, &self.inputs))
+        self.valve.derivatives(y, &self.inputs_at(t))
     }
 
     fn jacobian(&self, t: f64, y: &State) -> (SMatrix<f64, 4, 4>, State) {
-        let u = self.excitation.inputs_at(t, &self.inputs);
+        let u = self.inputs_at(t);
         let (jy, ju) = self.valve.jacobians(y, &u);
         (jy, ju * self.excitation.input_rates(t, &self.inputs))
     }
