@@ -5,7 +5,8 @@ against a SciPy reference at rtol 1e-11 on the p2 amplitude at the forcing frequ
 The Rust times are medians of several runs, on one core and on all cores (rayon, as the
 `paper` and `sweep` commands run their cases); SciPy runs on one core.
 SciPy is run at several tolerances; the ratio is taken at the SciPy tolerance whose worst
-error is nearest above the Rust one (equal or better accuracy for Rust).
+error is nearest above the Rust one (equal or better accuracy for Rust), as the median over
+interleaved pairs of runs.
 
 Run from the repository root, after `cargo build --release`, with the test venv:
     target/test-venv/bin/python benches/study_vs_scipy.py
@@ -37,6 +38,7 @@ def scipy_run(rtol):
 
 
 RUST_RUNS = 7
+PAIRS = 3
 
 
 def rust_runs():
@@ -73,11 +75,20 @@ def main():
             best = (rtol, e, t)
     if best is None:
         print("no SciPy tolerance tried was as coarse as the Rust error; see the rows above")
-    else:
-        rtol, e, t = best
-        print(f"at equal or better accuracy (SciPy rtol {rtol:.0e}, error {e:.2e} >= {rust_err:.2e}): "
-              f"Rust is {t / rust_time:.0f}x faster on one core, {t / rust_par:.0f}x on "
-              f"{threads} threads (SciPy: one core)")
+        return
+    rtol, e, _ = best
+    # The machine's speed drifts over minutes: the ratio at equal accuracy is taken from
+    # PAIRS interleaved pairs (Rust medians, then SciPy, back to back), and its median given.
+    one, par = [], []
+    for _ in range(PAIRS):
+        r1, rp, _, _ = rust_runs()
+        t, _ = scipy_run(rtol)
+        one.append(t / r1)
+        par.append(t / rp)
+    print(f"at equal or better accuracy (SciPy rtol {rtol:.0e}, error {e:.2e} >= {rust_err:.2e}), "
+          f"median of {PAIRS} interleaved pairs: Rust is {statistics.median(one):.0f}x faster on one "
+          f"core (pairs {', '.join(f'{x:.0f}' for x in one)}), {statistics.median(par):.0f}x on "
+          f"{threads} threads (pairs {', '.join(f'{x:.0f}' for x in par)}; SciPy: one core)")
 
 
 if __name__ == "__main__":
