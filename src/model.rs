@@ -58,36 +58,34 @@ pub fn ripple_frequency(z: i32, n_p: f64) -> f64 {
 /// whose peak-to-peak swing is `delta Q_p`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Excitation {
+    /// Amplitude and angular frequency of the vibration, both 0 when it is off.
     w0: f64,
     omega_w: f64,
+    /// Amplitude and angular frequency of the ripple, both 0 when it is off.
     ripple_amplitude: f64,
     omega_z: f64,
 }
 
 impl Excitation {
     pub fn new(s: &Settings) -> Self {
+        let (w0, omega_w) = (s.w0, 2.0 * PI * s.f_w);
+        let (ripple_amplitude, omega_z) = (
+            0.5 * s.ripple_delta,
+            2.0 * PI * ripple_frequency(s.z, s.n_p),
+        );
+        let vibrates = w0 != 0.0 && omega_w != 0.0;
+        let ripples = ripple_amplitude != 0.0 && omega_z != 0.0;
         Excitation {
-            w0: s.w0,
-            omega_w: 2.0 * PI * s.f_w,
-            ripple_amplitude: 0.5 * s.ripple_delta,
-            omega_z: 2.0 * PI * ripple_frequency(s.z, s.n_p),
+            w0: if vibrates { w0 } else { 0.0 },
+            omega_w: if vibrates { omega_w } else { 0.0 },
+            ripple_amplitude: if ripples { ripple_amplitude } else { 0.0 },
+            omega_z: if ripples { omega_z } else { 0.0 },
         }
-    }
-
-    fn vibrates(&self) -> bool {
-        self.w0 != 0.0 && self.omega_w != 0.0
-    }
-
-    fn ripples(&self) -> bool {
-        self.ripple_amplitude != 0.0 && self.omega_z != 0.0
     }
 
     /// The angular frequencies of the vibration and the ripple, 0 for one that is off.
     fn omegas(&self) -> (f64, f64) {
-        (
-            if self.vibrates() { self.omega_w } else { 0.0 },
-            if self.ripples() { self.omega_z } else { 0.0 },
-        )
+        (self.omega_w, self.omega_z)
     }
 
     /// The phases at `t`, worked out afresh.
@@ -138,12 +136,8 @@ impl Excitation {
             slopes: Inputs::default(),
             vibration: p1.vibration,
             ripple: p1.ripple,
-            w0: if self.vibrates() { self.w0 } else { 0.0 },
-            ripple_amplitude: if self.ripples() {
-                self.ripple_amplitude
-            } else {
-                0.0
-            },
+            w0: self.w0,
+            ripple_amplitude: self.ripple_amplitude,
         }
     }
 
@@ -397,7 +391,7 @@ impl<'a> ValveOde<'a> {
 }
 
 impl OdeSystem<4> for ValveOde<'_> {
-    #[inline]
+    #[inline(always)]
     fn rhs(&self, t: f64, y: &State) -> State {
         self.valve.derivatives(y, &self.inputs_at(t))
     }

@@ -268,7 +268,7 @@ impl Valve {
     /// c_k1 * p1' = Q_p - Q_v - a_p1 * p1
     /// c_k2 * p2' = Q_v - Q_t
     /// ```
-    #[inline]
+    #[inline(always)]
     pub fn derivatives(&self, y: &State, u: &Inputs) -> State {
         let p = &self.params;
         let Flows { F_d, Q_v, Q_t, .. } = self.flows(y, u.w);
