@@ -862,6 +862,16 @@ impl Instance {
                     ),
                 ));
             }
+            if !rates[k].is_finite() {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "the derivative of \"{}\" (vr {vr}) is {}: the input derivatives set by \
+                         fmi2SetRealInputDerivatives are too large",
+                        v.name, rates[k]
+                    ),
+                ));
+            }
             *value = rates[k];
         }
         Ok(Status::Ok)
@@ -914,6 +924,12 @@ impl Instance {
                 }
             }
         }
+        if let Some((i, dv)) = dv_known.iter().enumerate().find(|(_, dv)| !dv.is_finite()) {
+            return Err(self.fail(
+                Status::Error,
+                &format!("dvKnown[{i}] = {dv}: must be finite"),
+            ));
+        }
         for (vr, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
             let v = self.lookup(*vr, Type::Real)?;
             let Some(r) = OUTPUT_ORDER.iter().position(|n| *n == v.name) else {
@@ -930,6 +946,15 @@ impl Instance {
                 .zip(dv_known)
                 .map(|(c, dv)| rows[r][*c] * dv)
                 .sum();
+            if !out.is_finite() {
+                return Err(self.fail(
+                    Status::Error,
+                    &format!(
+                        "the directional derivative of \"{}\" (vr {vr}) is {out}: dvKnown is too large",
+                        v.name
+                    ),
+                ));
+            }
         }
         Ok(Status::Ok)
     }

@@ -223,3 +223,47 @@ fn directional_derivatives_match_central_differences() {
         );
     }
 }
+
+/// Bad seeds get fmi2Error with a message naming the culprit, never a non-finite result with
+/// fmi2OK (found by a long run of tests/random_calls.rs): an infinite or NaN dvKnown, and
+/// finite ones whose sum overflows. The instance stays safe to free.
+#[test]
+fn infinite_or_overflowing_seeds_are_refused() {
+    // An infinite or NaN seed, and two finite seeds whose sum overflows (X known twice).
+    for (knowns, seeds, expected) in [
+        (
+            vec!["p1"],
+            vec![f64::INFINITY],
+            "dvKnown[0] = inf: must be finite",
+        ),
+        (
+            vec!["X", "p1"],
+            vec![1.0, f64::NAN],
+            "dvKnown[1] = NaN: must be finite",
+        ),
+        (vec!["X", "X"], vec![1e308, 1e308], "dvKnown is too large"),
+    ] {
+        let s = slave("bad seeds");
+        ok(&s, s.initialize(None, 0.0, None), "initialisation");
+        let knowns: Vec<u32> = knowns.iter().map(|k| vr(k)).collect();
+        let mut out = [0.0];
+        // SAFETY: s is live; knowns and seeds have the same length, out one element.
+        let st = unsafe {
+            (s.fns().fmi2GetDirectionalDerivative)(
+                s.raw(),
+                [vr("X")].as_ptr(),
+                1,
+                knowns.as_ptr(),
+                knowns.len(),
+                seeds.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        assert_eq!(st, fmi2Error, "{seeds:?}");
+        assert!(
+            s.messages().iter().any(|m| m.text.contains(expected)),
+            "{seeds:?}: {:?}",
+            s.messages()
+        );
+    }
+}
