@@ -652,6 +652,13 @@ impl<const N: usize> ExplicitStep<N> {
     }
 }
 
+/// Whether the stiffness quotient `|h| sqrt(num / den)` of [`ExplicitStep::norms`] is at
+/// most `bound` (a step whose last stages agree, `num = 0`, is within any bound).
+#[inline]
+fn quotient_within(h: f64, num: f64, den: f64, bound: f64) -> bool {
+    num == 0.0 || den > 0.0 && h * h * num <= bound * bound * den
+}
+
 /// One Dormand-Prince step of (signed) size `h` from (t, y) with first stage
 /// `k1 = f(t, y)`; 6 evaluations of `rhs`.
 #[inline]
@@ -1213,7 +1220,7 @@ impl<const N: usize> Integrator<N> {
         if self.multistep_ready(t, y, span) && self.multistep(sys, t, y, span) {
             return Ok(());
         }
-        let from_head = self.fsal_valid && self.fsal_y == *y && same_time(self.fsal_t, t);
+        let from_head = self.at_fsal_point(t, y);
         let accepted_before = self.stats.accepted_steps;
         let mut work = *self;
         match work.run(sys, t, y, t_end) {
@@ -1246,9 +1253,13 @@ impl<const N: usize> Integrator<N> {
             && self.method != Method::Rodas4
             && self.err_prev < CHEAP_TRY_BELOW
             && self.spaced_as_history(span, t)
-            && self.fsal_valid
-            && self.fsal_y == *y
-            && same_time(self.fsal_t, t)
+            && self.at_fsal_point(t, y)
+    }
+
+    /// Whether (t, y) is the point whose derivative the FSAL cache holds.
+    #[inline]
+    fn at_fsal_point(&self, t: f64, y: &SVector<f64, N>) -> bool {
+        self.fsal_valid && self.fsal_y == *y && same_time(self.fsal_t, t)
     }
 
     /// Whether a call of length `span` from `t` continues the equal spacing of the history.
@@ -1278,7 +1289,7 @@ impl<const N: usize> Integrator<N> {
         let mut ok = st.finite(err) && err <= 1.0;
         if self.adams_unchecked > 0 {
             self.adams_unchecked -= 1;
-        } else if ok && !(num == 0.0 || den > 0.0 && h * h * num <= ADAMS_HRHO * ADAMS_HRHO * den) {
+        } else if ok && !quotient_within(h, num, den, ADAMS_HRHO) {
             // The quotient overestimates h rho(J) where J is far from normal in the
             // weighted basis (as for DOPRI5 in `run`): the Jacobian decides, and when it
             // overrules the quotient, the quotient is not consulted for a while (longer
@@ -1419,7 +1430,7 @@ impl<const N: usize> Integrator<N> {
 
         let mut t = t0;
         let mut y = *y0;
-        let mut f0 = if self.fsal_valid && self.fsal_y == y && same_time(self.fsal_t, t) {
+        let mut f0 = if self.at_fsal_point(t, &y) {
             self.fsal_f
         } else {
             let f = sys.rhs(t, &y);
@@ -1536,8 +1547,7 @@ impl<const N: usize> Integrator<N> {
                     finite = st.finite(err);
                     // The quotient h ||k5 - k4|| / ||ynew - y4|| estimates h*lambda, as in
                     // dopri5.f; past 2.5 the pair is near its stability limit.
-                    let stable = den > 0.0 && h * h * num <= NONSTIFF_HRHO * NONSTIFF_HRHO * den
-                        || num == 0.0;
+                    let stable = quotient_within(h, num, den, NONSTIFF_HRHO);
                     accepted = finite && err <= 1.0 && (stable || self.forced.is_some());
                     if accepted {
                         self.cheap_backoff = CHEAP_BACKOFF_MIN;
