@@ -406,21 +406,32 @@ mod tests {
         assert!((bands[1].1 - 65.0).abs() < 1e-12, "{bands:?}");
     }
 
+    /// The peak-to-peak swing of the built-in ripple in the tests below, and its flow
+    /// harmonic `q1 = delta/2 Q_p` [m3/s].
+    const RIPPLE_DELTA: f64 = 0.05;
+    const RIPPLE_Q1: f64 = 0.5 * RIPPLE_DELTA * 1.2e-4;
+
+    /// The ripple frequency z n/60 of the default pump, and the p1 and p2 lines there [Pa]
+    /// of a time-domain run of the FMU's code fed the built-in ripple (4 s at 1e-5 s, the
+    /// last 3 s analysed).
+    fn ripple_lines() -> (f64, f64, f64) {
+        let run = Run::default().with("ripple_delta", RIPPLE_DELTA);
+        let f = crate::model::ripple_frequency(10, 1450.0);
+        let s = simulate(&run, 4.0, 1e-5, 1.0, None).unwrap();
+        let n = s.whole_periods(f);
+        let amp = |x: &[f64]| crate::analysis::harmonic_amplitude(&x[x.len() - n..], s.dt, f);
+        (f, amp(&s.p1), amp(&s.p2))
+    }
+
     /// The pump ripple through the network impedance (eq. 17 with the model's own lumped
     /// impedance) against a time-domain run of the FMU's code driven by the same ripple:
     /// the p1 and p2 lines at z n/60 agree to 1e-3.
     #[test]
     fn the_network_impedance_predicts_the_ripple_of_a_time_domain_run() {
-        let delta = 0.05;
-        let run = Run::default().with("ripple_delta", delta);
-        let f = crate::model::ripple_frequency(10, 1450.0);
-        let s = simulate(&run, 4.0, 1e-5, 1.0, None).unwrap();
-        let n = s.whole_periods(f);
-        let amp = |x: &[f64]| crate::analysis::harmonic_amplitude(&x[x.len() - n..], s.dt, f);
-        let q1 = 0.5 * delta * 1.2e-4;
+        let (f, p1, p2) = ripple_lines();
         let (z1, z2) = pump_impedance(&Run::default(), f).unwrap();
-        for (name, sim, z) in [("p1", amp(&s.p1), z1), ("p2", amp(&s.p2), z2)] {
-            let predicted = q1 * z.norm();
+        for (name, sim, z) in [("p1", p1, z1), ("p2", p2, z2)] {
+            let predicted = RIPPLE_Q1 * z.norm();
             let rel = (sim - predicted).abs() / predicted;
             assert!(
                 rel < 1e-3,
@@ -440,21 +451,9 @@ mod tests {
     fn a_short_line_into_the_valve_agrees_with_the_time_domain_run() {
         use crate::analysis::line::{pressure_harmonics, HydraulicLine};
         use crate::analysis::pump::FlowSeries;
-        let delta = 0.05;
-        let q_p = 1.2e-4;
-        let f = crate::model::ripple_frequency(10, 1450.0);
-        let s = simulate(
-            &Run::default().with("ripple_delta", delta),
-            4.0,
-            1e-5,
-            1.0,
-            None,
-        )
-        .unwrap();
-        let n = s.whole_periods(f);
-        let p1_time_domain = crate::analysis::harmonic_amplitude(&s.p1[s.p1.len() - n..], s.dt, f);
+        let (f, p1_time_domain, _) = ripple_lines();
         // The built-in ripple is the first harmonic q1 = delta/2 Q_p.
-        let flow = FlowSeries::given(q_p, f, &[(0.5 * delta * q_p, 0.0)]);
+        let flow = FlowSeries::given(1.2e-4, f, &[(RIPPLE_Q1, 0.0)]);
         let valve = |f: f64| pump_impedance(&Run::default(), f).unwrap().0;
         let mut rels = Vec::new();
         for length in [1.6e-3, 8e-4, 4e-4, 2e-4, 1e-4, 2.5e-5] {
