@@ -21,7 +21,7 @@
 use serde::{de::DeserializeOwned, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"VVSTATE\0";
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Magic, version and GUID length: what must be there to know the rest of the layout.
 const FIXED_HEAD: usize = 16;
 

@@ -165,6 +165,31 @@ pub(crate) struct Step {
     pub(crate) last: bool,
     /// Its end: exactly t_end for the landing step.
     pub(crate) t_new: f64,
+    /// Whether it ends on a breakpoint of the system (see `OdeSystem::breakpoint`).
+    pub(crate) breakpoint: bool,
+}
+
+impl Step {
+    /// The step cut to end at the system's breakpoint `b`, if one lies within it (one
+    /// within the time resolution of its end is taken to be at its end).
+    #[inline(always)]
+    pub(crate) fn cut_at(self, call: &Call, t: f64, b: Option<f64>) -> Step {
+        match b {
+            None => self,
+            Some(b) if (self.t_new - b) * call.dir <= call.t_res => Step {
+                breakpoint: true,
+                ..self
+            },
+            Some(b) => Step {
+                h: (b - t).abs(),
+                hs: b - t,
+                last: false,
+                t_new: b,
+                breakpoint: true,
+                ..self
+            },
+        }
+    }
 }
 
 /// The controller's state, carried over between steps and calls.
@@ -215,6 +240,7 @@ impl StepControl {
             h_prop,
             last,
             t_new,
+            breakpoint: false,
         }
     }
 
@@ -236,8 +262,9 @@ impl StepControl {
         } else {
             let fac = accepted_ratio(ctrl, err, self.err_prev, after_reject);
             let mut h_next = step.h * fac;
-            if step.last {
-                // The shortened landing step must not shrink the proposal.
+            if step.last || step.breakpoint {
+                // The shortened landing step (or one cut at a breakpoint) must not
+                // shrink the proposal.
                 h_next = h_next.max(step.h_prop);
             }
             self.h = h_next.min(hmax);

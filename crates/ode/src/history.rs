@@ -202,18 +202,38 @@ impl History {
 
     /// Record the right limit of a jump at the newest record's time: a second record at
     /// the same time, or, when the last jump kept is less than `min_gap` ago, the newest
-    /// record overwritten (the jump is then spread over the gap before it).
-    pub fn record_jump(&mut self, samples: &[Sample]) {
+    /// record overwritten (the jump is then spread over the gap before it). Whether the
+    /// history holds the jump as a pair of records at that time now.
+    pub fn record_jump(&mut self, samples: &[Sample]) -> bool {
         let Some(t) = self.newest_time() else {
-            return;
+            return false;
         };
         let paired = self.len >= 2 && self.times[self.slot(self.len - 2)] == t;
         if paired || t - self.last_jump < self.min_gap {
             self.write(self.len - 1, t, samples);
+            paired
         } else {
             self.last_jump = t;
             self.push(t, samples);
+            true
         }
+    }
+
+    /// As [`History::locate`], but at the time of a jump its left limit (the record
+    /// before the right one), with its derivative.
+    pub fn locate_left(&self, s: f64) -> Locus {
+        if self.len >= 2 && s >= self.times[self.first] {
+            let k = self.last_at_or_before(s, self.len - 1);
+            if k >= 1 && self.times[self.slot(k)] == s && self.times[self.slot(k - 1)] == s {
+                let slot = self.slot(k - 1);
+                return Locus {
+                    slots: [slot, slot],
+                    value: [0.0; 3],
+                    slope: [0.0, 1.0, 0.0],
+                };
+            }
+        }
+        self.search(s)
     }
 
     /// Where `s` lies. Before the oldest record the history is constant (the oldest
@@ -538,11 +558,13 @@ mod tests {
         let mut h = History::new(1, 16, 1e-6);
         h.start(0.0, &[(1.0, 0.0)]);
         h.record(1.0, &[(1.0, 0.0)]);
-        h.record_jump(&[(4.0, 0.0)]);
+        assert!(h.record_jump(&[(4.0, 0.0)]));
         h.record(2.0, &[(4.0, 0.0)]);
         assert_eq!(h.at(0.999_999, 0), (1.0, 0.0));
         assert_eq!(h.at(1.0, 0), (4.0, 0.0));
         assert_eq!(h.at(1.5, 0), (4.0, 0.0));
+        assert_eq!(h.sample(&h.locate_left(1.0), 0), (1.0, 0.0));
+        assert_eq!(h.sample(&h.locate_left(1.5), 0), (4.0, 0.0));
         // A second jump at the same time updates the right limit.
         let mut g = History::new(1, 16, 1e-6);
         g.start(0.0, &[(1.0, 0.0)]);

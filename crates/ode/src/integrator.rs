@@ -7,13 +7,16 @@
 //!
 //! * `first_derivative`: f at the call's start, cached or evaluated;
 //! * `fresh_start`: Hairer's starting step and the initial stiffness test;
-//! * `StepControl::next_step`: the landing rule cuts the next step from the proposal;
+//! * `StepControl::next_step`: the landing rule cuts the next step from the proposal,
+//!   and `Step::cut_at` ends it at the system's next breakpoint (`OdeSystem::breakpoint`);
 //! * `count_attempt`: the limit of attempts per call;
 //! * `cheap::explicit_pair`: the 4(3) pair in place of DOPRI5 for a landing step;
 //! * `attempt_dopri5`, `attempt_ss43`, `attempt_rodas4`: one step with the current method
 //!   and its error test (an accepted step moves y and f to its end);
 //! * `complete_step`: the controller proposes the next step size, and the loop moves on
 //!   to the step's end;
+//! * `cross_breakpoint`: after a step that ended on a breakpoint, f there afresh (the
+//!   right limit);
 //! * `check_stiffness`: the stiffness detection and the switch of method;
 //! * `reject_step`, `cheap_pair_yields`, `singular_matrix`: what a failed attempt does.
 
@@ -147,6 +150,9 @@ struct Progress<const N: usize> {
     after_reject: bool,
     /// Consecutive singular iteration matrices.
     singular: u32,
+    /// A step of the call ended on a breakpoint: f jumped there, so the call is no point
+    /// of an Adams history.
+    crossed: bool,
 }
 
 /// The outcome of one attempted step.
@@ -381,7 +387,7 @@ impl<const N: usize> Integrator<N> {
         t_end: f64,
     ) -> Result<(), SolverError> {
         let span = t_end - t;
-        if self.adams_ready(t, y, span) && self.adams_step(sys, t, y, span) {
+        if self.adams_ready(sys, t, y, span) && self.adams_step(sys, t, y, span) {
             return Ok(());
         }
         let from_head = self.fsal.holds(t, y);
@@ -390,9 +396,9 @@ impl<const N: usize> Integrator<N> {
         // back, all but the statistics (one copy of that per call, not two).
         let saved = LoopState::of(self);
         match self.run(sys, t, y, t_end, from_head) {
-            Ok((y_new, f_start)) => {
+            Ok((y_new, f_start, crossed)) => {
                 if span != 0.0 {
-                    let one_step = self.stats.accepted_steps == accepted_before + 1;
+                    let one_step = self.stats.accepted_steps == accepted_before + 1 && !crossed;
                     self.adams
                         .record_call(from_head, one_step, f_start, span, t);
                 }
@@ -409,10 +415,17 @@ impl<const N: usize> Integrator<N> {
 
     /// Whether the call from (t, y) over `span` can be one Adams step: the call starts at
     /// the FSAL point of a history of five points spaced `span` apart, the explicit
-    /// methods are in use, and their last error shows that the step is set by the landing
-    /// points and not by the tolerance (as for the cheap pair).
+    /// methods are in use, their last error shows that the step is set by the landing
+    /// points and not by the tolerance (as for the cheap pair), and no breakpoint of the
+    /// system lies within it.
     #[inline]
-    fn adams_ready(&self, t: f64, y: &SVector<f64, N>, span: f64) -> bool {
+    fn adams_ready<S: OdeSystem<N>>(
+        &self,
+        sys: &S,
+        t: f64,
+        y: &SVector<f64, N>,
+        span: f64,
+    ) -> bool {
         self.adams.full()
             && self.adams.wait.ready()
             && self.settings.forced.is_none()
@@ -421,6 +434,7 @@ impl<const N: usize> Integrator<N> {
             && self.adams.spaced_as(span, t)
             && span <= self.settings.max_step
             && self.fsal.holds(t, y)
+            && sys.breakpoint(t, t + span).is_none()
     }
 
     /// One ABM5 PECE step over the whole call. Accepted when it meets the tolerance and
@@ -470,8 +484,8 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
-    /// The Runge-Kutta loop of one call; returns y(t_end) and f(t0, y0). On error its
-    /// caller puts the state at entry back.
+    /// The Runge-Kutta loop of one call; returns y(t_end), f(t0, y0) and whether a step
+    /// ended on a breakpoint. On error its caller puts the state at entry back.
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
@@ -479,12 +493,12 @@ impl<const N: usize> Integrator<N> {
         y0: &SVector<f64, N>,
         t_end: f64,
         from_head: bool,
-    ) -> Result<(SVector<f64, N>, SVector<f64, N>), SolverError> {
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>, bool), SolverError> {
         if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
-            return Ok((*y0, self.fsal.f));
+            return Ok((*y0, self.fsal.f, false));
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
         let f_start = self.first_derivative(sys, t0, y0, from_head)?;
@@ -496,6 +510,7 @@ impl<const N: usize> Integrator<N> {
             attempts: 0,
             after_reject: false,
             singular: 0,
+            crossed: false,
         };
         if let Some(m) = self.settings.forced {
             self.method = m;
@@ -505,6 +520,9 @@ impl<const N: usize> Integrator<N> {
         }
         loop {
             let step = self.control.next_step(&call, at.t);
+            // A breakpoint within the time resolution after the step's end is at its end.
+            let breakpoint = sys.breakpoint(at.t, step.t_new + call.dir * call.t_res);
+            let step = step.cut_at(&call, at.t, breakpoint);
             self.count_attempt(&call, &mut at)?;
             if self.settings.forced.is_none() {
                 let err_prev = self.control.err_prev;
@@ -519,6 +537,9 @@ impl<const N: usize> Integrator<N> {
                 Outcome::Accepted(done) => {
                     self.complete_step(&call, &mut at, &step, &done);
                     sys.accepted(at.t, &at.y, &at.f);
+                    if step.breakpoint {
+                        self.cross_breakpoint(sys, &mut at);
+                    }
                     if self.settings.forced.is_none() {
                         self.check_stiffness(sys, &mut at, &step, done.rho);
                     }
@@ -535,7 +556,17 @@ impl<const N: usize> Integrator<N> {
         self.fsal.t = t_end;
         self.fsal.y = at.y;
         self.fsal.f = at.f;
-        Ok((at.y, f_start))
+        Ok((at.y, f_start, at.crossed))
+    }
+
+    /// A step ended on a breakpoint and the system has taken note of it: f there is now
+    /// its right limit, evaluated afresh for the next step (the FSAL stage held the left
+    /// limit).
+    #[inline(never)]
+    fn cross_breakpoint<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<N>) {
+        at.f = sys.rhs(at.t, &at.y);
+        self.stats.rhs_evals += 1;
+        at.crossed = true;
     }
 
     /// f at the call's first point: the cached derivative if the call starts at its

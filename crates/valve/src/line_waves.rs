@@ -16,8 +16,9 @@
 #![allow(non_snake_case)]
 
 use crate::physics::line::{Line, Memory, NodeFriction, NodeInverse, NodeSolution, MEMORY_TERMS};
+use crate::physics::{NOMINAL, P1};
 use serde::{Deserialize, Serialize};
-use vv_ode::{History, Mark, Sample};
+use vv_ode::{History, Locus, Mark, Sample};
 
 /// The record spacing below which records are thinned [s]: fine enough for the cubic
 /// interpolation to be within 2e-5 of a 5 kHz wave.
@@ -104,6 +105,18 @@ pub struct LineWaves {
     pump_flow: f64,
     /// A failed step overwrote part of the history: the run cannot go on.
     lost: bool,
+    /// The tracked jumps (docs/model.md section 8.6): the times `t_j` of the jumps the
+    /// history holds as pairs whose arrival at the nodes, `t_j + Ts`, is still to come
+    /// (from `next` on), after those crossed since the mark. In order, at most one per
+    /// pair of records (so never more than the history's capacity).
+    arrivals: Vec<f64>,
+    next: usize,
+    /// The `t_j` of the last arrival crossed: reads from then on are at or after it (the
+    /// right limit), whatever the rounding of `t - Ts`.
+    crossed: f64,
+    /// The solver's relative tolerance: a jump is tracked when it exceeds that of `p1`
+    /// (see [`LineWaves::jump_tracked`]).
+    rtol: f64,
     /// The memory's factors of the last record step: saved with the rest, since the
     /// next step may reuse them (see `solve_at`).
     factors: StepFactors,
@@ -143,6 +156,8 @@ struct Marked {
     pump: Sample,
     pump_rate_in: f64,
     pump_flow: f64,
+    /// `arrivals.len()`, `next` and `crossed` at the mark.
+    arrivals: (usize, usize, f64),
 }
 
 /// The layout a line's history has: channels, capacity, record gap.
@@ -155,8 +170,8 @@ fn layout(line: &Line) -> (usize, usize, f64) {
 
 impl LineWaves {
     /// The line in steady flow: the pump delivering `Q_p` against `p1` at the valve end
-    /// since ever, at time `t`.
-    pub fn steady(line: &Line, t: f64, Q_p: f64, p1: f64) -> Self {
+    /// since ever, at time `t`; the solver's relative tolerance is `rtol`.
+    pub fn steady(line: &Line, t: f64, Q_p: f64, p1: f64, rtol: f64) -> Self {
         let (channels, capacity, gap) = layout(line);
         let n = line.segments;
         let Q = line.steady_flow(Q_p, p1);
@@ -187,6 +202,10 @@ impl LineWaves {
             pump_rate_in: 0.0,
             pump_flow: Q,
             lost: false,
+            arrivals: Vec::with_capacity(capacity),
+            next: 0,
+            crossed: f64::NEG_INFINITY,
+            rtol,
             factors: StepFactors::none(),
             spare,
             marked_nodes: MarkedNodes::Current,
@@ -196,10 +215,45 @@ impl LineWaves {
         }
     }
 
-    /// The wave arriving at the valve end at `t`, with its rate.
+    /// The wave arriving at the valve end at `t`, with its rate: at a breakpoint not yet
+    /// crossed (see [`LineWaves::breakpoint`]) the left limit of the jump arriving.
     #[inline]
     pub fn incoming(&self, line: &Line, t: f64) -> Sample {
-        self.history.at(t - line.delay, 2 * (line.segments - 1))
+        let c = 2 * (line.segments - 1);
+        match self.arrived(line, t) {
+            Some(tj) => self.history.sample(&self.history.locate_left(tj), c),
+            None => self.history.at((t - line.delay).max(self.crossed), c),
+        }
+    }
+
+    /// The next arrival of a tracked jump at the nodes and the valve end, when it is at or
+    /// before `t_end` (see [`LineWaves::arrived`]): the solver ends a step there
+    /// (`OdeSystem::breakpoint`).
+    #[inline]
+    pub fn breakpoint(&self, line: &Line, t_end: f64) -> Option<f64> {
+        let tj = *self.arrivals.get(self.next)?;
+        self.arrived(line, t_end).map(|_| tj + line.delay)
+    }
+
+    /// The time `t_j` of the next tracked jump when it has arrived at `t` and is not
+    /// crossed yet. Arrivals within 16 ulp of `t` count as at `t`: `t_j + Ts` and a
+    /// communication point it should meet (after `Ts / h` steps of `h`) differ by a few
+    /// ulp, and which side of it the rounding falls on must not decide whether the
+    /// output there is the jump's left limit or its right.
+    #[inline]
+    fn arrived(&self, line: &Line, t: f64) -> Option<f64> {
+        let tj = *self.arrivals.get(self.next)?;
+        (t >= tj + line.delay - 16.0 * f64::EPSILON * t.abs()).then_some(tj)
+    }
+
+    /// Where the nodes' arriving waves are read for a record at `t`: one delay back, at the
+    /// left limit of a tracked jump arriving now when `left`, else at or after the last
+    /// one crossed.
+    fn arriving_locus(&self, line: &Line, t: f64, left: bool) -> Locus {
+        match self.arrived(line, t) {
+            Some(tj) if left => self.history.locate_left(tj),
+            _ => self.history.locate((t - line.delay).max(self.crossed)),
+        }
     }
 
     /// The recorded waves, read only (channels as in the module documentation): what the
@@ -237,38 +291,71 @@ impl LineWaves {
 
     /// Work out the nodes and the valve end at `t`, the end of an accepted step, and
     /// record them: the pump delivers `(Q_p, Q_p')` at the pump end, and the valve end
-    /// is at `(p1, p1')`.
-    pub fn record(&mut self, line: &Line, t: f64, Q_p: Sample, p1: Sample) {
+    /// is at `(p1, p1')`. When `t` is a breakpoint (a tracked jump arrives), this is its
+    /// left limit and the arrival is crossed: `true`, and the caller records the right
+    /// limit with [`LineWaves::refresh`] (`p1'` jumps there too).
+    pub fn record(&mut self, line: &Line, t: f64, Q_p: Sample, p1: Sample) -> bool {
         let dt = t - self.time();
-        self.solve_at(line, t, dt, Q_p, p1);
+        let locus = self.arriving_locus(line, t, true);
+        self.solve_at(line, t, dt, Q_p, p1, &locus);
         self.history.record(t, &self.samples);
+        let mut crossed = false;
+        while let Some(tj) = self.arrived(line, t) {
+            self.crossed = tj;
+            self.next += 1;
+            crossed = true;
+        }
+        crossed
     }
 
-    /// The inputs or the parameters changed at the newest record: work the waves out
-    /// again there and record them as the right limit of a jump (nothing when they did
-    /// not change).
+    /// The inputs or the parameters changed at the newest record, or a tracked jump
+    /// arrived there: work the waves out again there and record them as the right limit
+    /// of a jump (nothing when they did not change), tracked when it matters.
     pub fn refresh(&mut self, line: &Line, Q_p: Sample, p1: Sample) {
         let t = self.time();
         // The memory states of the newest record become those of the left limit: undo
         // nothing, the jump is a step of zero length from them.
-        self.solve_at(line, t, 0.0, Q_p, p1);
+        let locus = self.arriving_locus(line, t, false);
+        self.solve_at(line, t, 0.0, Q_p, p1, &locus);
         let channels = self.history.channels();
         let unchanged = (0..channels).all(|c| self.history.newest(c) == self.samples[c]);
-        if !unchanged {
-            self.history.record_jump(&self.samples);
+        if unchanged {
+            return;
         }
+        let tracked = self.jump_tracked(line);
+        let kept = self.history.record_jump(&self.samples);
+        let pending = &self.arrivals[self.next..];
+        if kept && tracked && pending.last() != Some(&t) {
+            self.arrivals.push(t);
+        }
+    }
+
+    /// Whether the jump from the newest record to `samples` is to be tracked: some wave's
+    /// value, or its rate over an eighth of the delay, moves by more than the solver's
+    /// tolerance on `p1` (`rtol (|p| + 1e5 Pa)`, the waves being pressures). A jump left
+    /// untracked is smeared by the Hermite interpolation over the record gap around its
+    /// arrival (at most a delay); a kink of the rate by that times about an eighth of the
+    /// gap. Below the tolerance neither matters to `p1`, which the waves drive through
+    /// the volume `c_k1`.
+    fn jump_tracked(&self, line: &Line) -> bool {
+        let reach = line.delay / 8.0;
+        (0..self.history.channels()).any(|c| {
+            let (v0, d0) = self.history.newest(c);
+            let (v1, d1) = self.samples[c];
+            let floor = self.rtol * (v0.abs().max(v1.abs()) + NOMINAL[P1]);
+            (v1 - v0).abs() + (d1 - d0).abs() * reach > floor
+        })
     }
 
     /// Every node and the valve end at `t`, `dt` after the newest record, into
     /// `self.samples` (and the memory states and pump figures updated).
-    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample) {
+    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample, at: &Locus) {
         let n = line.segments;
         if self.samples.len() != 2 * n {
             self.samples = vec![(0.0, 0.0); 2 * n];
             self.arriving = vec![(0.0, 0.0); 2 * n];
         }
-        let locus = self.history.locate(t - line.delay);
-        self.history.sample_into(&locus, &mut self.arriving);
+        self.history.sample_into(at, &mut self.arriving);
         match &line.memory {
             None => self.solve_steady(line, Q_p),
             Some(m) => {
@@ -410,12 +497,24 @@ impl LineWaves {
     pub fn mark(&mut self) {
         let history = self.history.mark();
         self.marked_nodes = MarkedNodes::Current;
+        // The arrivals crossed before are done with; room for as many as the history
+        // holds pairs (a restored state's vector has only its length).
+        if self.next > 0 {
+            self.arrivals.drain(..self.next);
+            self.next = 0;
+        }
+        if self.arrivals.capacity() < self.history.capacity() {
+            self.arrivals
+                .reserve(self.history.capacity() - self.arrivals.len());
+        }
+        let arrivals = (self.arrivals.len(), self.next, self.crossed);
         match &mut self.marked {
             Some(m) => {
                 m.history = history;
                 m.pump = self.pump;
                 m.pump_rate_in = self.pump_rate_in;
                 m.pump_flow = self.pump_flow;
+                m.arrivals = arrivals;
             }
             None => {
                 // Room for the node states, allocated here once (see `keep_marked_nodes`).
@@ -425,6 +524,7 @@ impl LineWaves {
                     pump: self.pump,
                     pump_rate_in: self.pump_rate_in,
                     pump_flow: self.pump_flow,
+                    arrivals,
                 })
             }
         }
@@ -449,6 +549,8 @@ impl LineWaves {
         self.pump = m.pump;
         self.pump_rate_in = m.pump_rate_in;
         self.pump_flow = m.pump_flow;
+        (self.next, self.crossed) = (m.arrivals.1, m.arrivals.2);
+        self.arrivals.truncate(m.arrivals.0);
         self.factors = StepFactors::none();
         let reach = self.time() - line.delay;
         match self.history.oldest_time() {
@@ -497,6 +599,20 @@ impl LineWaves {
             .all(|x| x.is_finite())
         {
             return Err("the line's pump pressure is not finite".into());
+        }
+        let pending = self.arrivals.get(self.next..).unwrap_or_default();
+        let in_order = pending.windows(2).all(|w| w[0] < w[1]);
+        let to_come = pending
+            .iter()
+            .all(|tj| tj + line.delay > time && *tj <= time);
+        if self.next > self.arrivals.len() || !in_order || !to_come || self.crossed > time {
+            return Err("the line's tracked jumps are not in order or not to come".into());
+        }
+        if !(self.rtol > 0.0 && self.rtol < 1.0) {
+            return Err(format!(
+                "the line's tolerance {} is not in (0, 1)",
+                self.rtol
+            ));
         }
         Ok(())
     }

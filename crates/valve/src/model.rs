@@ -530,6 +530,10 @@ pub struct ValveOde<'a> {
     t1: f64,
     inputs_at_t1: Inputs,
     valve_inputs_at_t1: Inputs,
+    /// `t1` when `valve_inputs_at_t1` holds for every evaluation there (NaN otherwise):
+    /// with a line, when the waves it reads at `t1` were recorded before the step and no
+    /// breakpoint lies in it (after one the read at `t1` may change).
+    valve_t1: f64,
     /// The valve's inputs are the same at every `t` of the step (held inputs, no line):
     /// every stage takes `valve_inputs_at_t1`, what a co-simulation master's steps cost.
     held: bool,
@@ -547,8 +551,14 @@ impl<'a> ValveOde<'a> {
     ) -> Self {
         let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
         let mut valve_inputs_at_t1 = inputs_at_t1;
+        let mut valve_t1 = t1;
         if let Some(feed) = &line {
             valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
+            let waves = feed.waves.borrow();
+            let recorded = t1 - feed.line.delay <= waves.time();
+            if !recorded || waves.breakpoint(feed.line, t1).is_some() {
+                valve_t1 = f64::NAN;
+            }
         }
         ValveOde {
             valve,
@@ -558,6 +568,7 @@ impl<'a> ValveOde<'a> {
             t1,
             inputs_at_t1,
             valve_inputs_at_t1,
+            valve_t1,
             line,
         }
     }
@@ -575,7 +586,7 @@ impl<'a> ValveOde<'a> {
     /// The inputs of the valve's equations: with a line, its inflow in place of the pump's.
     #[inline(always)]
     fn valve_inputs_at(&self, t: f64) -> Inputs {
-        if t == self.t1 || self.held {
+        if t == self.valve_t1 || self.held {
             return self.valve_inputs_at_t1;
         }
         let mut u = self.excitation.inputs_at(t, &self.inputs);
@@ -607,13 +618,33 @@ impl OdeSystem<4> for ValveOde<'_> {
         if let Some(feed) = &self.line {
             let q = self.inputs_at(t).Q_p;
             let q_dot = self.excitation.pump_flow_rate(t, &self.inputs);
-            feed.waves.borrow_mut().record(
-                feed.line,
-                t,
-                (q, q_dot),
-                (y[physics::P1], f[physics::P1]),
-            );
+            let p1 = (y[physics::P1], f[physics::P1]);
+            let crossed = feed.waves.borrow_mut().record(feed.line, t, (q, q_dot), p1);
+            if crossed {
+                self.right_limit_at(feed, t, y, (q, q_dot));
+            }
         }
+    }
+
+    /// The next arrival of a tracked jump of the waves (docs/model.md section 8.6).
+    #[inline(always)]
+    fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
+        let feed = self.line.as_ref()?;
+        feed.waves.borrow().breakpoint(feed.line, t_end)
+    }
+}
+
+impl ValveOde<'_> {
+    /// After the left limit at the breakpoint `t` (see [`LineWaves::record`]): the right
+    /// limit, with `p1'` on the inflow that now arrives.
+    #[inline(never)]
+    fn right_limit_at(&self, feed: &LineFeed, t: f64, y: &State, q: (f64, f64)) {
+        let mut u = self.inputs_at(t);
+        u.Q_p = feed.inflow_at(t).0;
+        let p1_dot = self.valve.derivatives(y, &u)[physics::P1];
+        feed.waves
+            .borrow_mut()
+            .refresh(feed.line, q, (y[physics::P1], p1_dot));
     }
 }
 

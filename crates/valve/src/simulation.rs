@@ -247,7 +247,8 @@ impl Simulation {
             .set_max_step(max_step(&self.excitation, self.line_constants()));
         self.waves = self.line_constants().map(|line| {
             let u = self.excitation.inputs_at(self.time, &self.settings.inputs);
-            LineWaves::steady(line, self.time, u.Q_p, self.y[physics::P1])
+            let rtol = self.integrator.tolerances().rtol;
+            LineWaves::steady(line, self.time, u.Q_p, self.y[physics::P1], rtol)
         });
         self.changed_since_step = true;
         Ok(())

@@ -48,7 +48,7 @@ impl Closed {
     fn new(line: Line) -> Self {
         Closed {
             line,
-            waves: LineWaves::steady(&line, 0.0, 0.0, P0),
+            waves: LineWaves::steady(&line, 0.0, 0.0, P0, 1e-6),
             t: 0.0,
         }
     }

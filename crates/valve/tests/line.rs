@@ -243,6 +243,7 @@ fn an_input_changed_at_every_step_converges_with_each_friction() {
                 .zip(&b)
                 .map(|(x, y)| (x - y).abs() / y.abs().max(1e5))
                 .fold(0.0, f64::max);
+            eprintln!("{name}, friction {friction}: {worst:e}");
             assert!(
                 worst <= bound,
                 "{name}, friction {friction}: p1 {worst:e} off rtol 1e-10's"
