@@ -334,14 +334,13 @@ fn wrong_versions_guids_and_foreign_bytes_are_named() {
     let s = slave("foreign");
     init(&s);
 
-    // Version 3 (before the line's node states held their weighted sums) and a future
-    // version 5.
+    // Version 4 (before the line's tracked jumps) and a future version 6.
     for (version, message) in [
         (
-            3u32,
-            "has format version 3; this FMU reads format version 4",
+            4u32,
+            "has format version 4; this FMU reads format version 5",
         ),
-        (5, "has format version 5; this FMU reads format version 4"),
+        (6, "has format version 6; this FMU reads format version 5"),
     ] {
         let mut other = bytes.clone();
         other[8..12].copy_from_slice(&version.to_le_bytes());

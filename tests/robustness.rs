@@ -425,10 +425,7 @@ fn very_stiff_volumes_run_and_match_a_tighter_tolerance() {
 
 /// The 60 Hz case at communication step `h` for `n` steps: p2 after each step.
 fn p2_at_step(h: f64, n: usize) -> Vec<f64> {
-    // Lumped in every variant: with a line the waves' history is interpolated between
-    // the solver's step ends, outside its error control, and h = 1e-2 s against 1e-4 s
-    // differs by 1.3e-5 (Zielke) to 2e-5 (lossless) (docs/model.md section 8.6).
-    let s = lumped_slave("steps");
+    let s = slave("steps");
     set_reals(&s, &SIXTY_HZ);
     init(&s);
     let vr_p2 = [vr("p2")];
@@ -600,12 +597,8 @@ fn every_tunable_parameter_changed_at_every_step_is_taken_as_a_tight_tolerance_t
     // The harshest importer: all six tunables (and the inputs) jump at every step. The
     // run must be the one a solver at rtol 1e-10 computes for the same jumps, to what
     // rtol 1e-6 promises: each jump is taken where it happens, none is smeared or lost.
-    //
-    // Lumped in every variant: with a line a jump of Q_p or mu at every step is not taken
-    // as a tight tolerance takes it (docs/model.md section 8.6): p1 off by 6.6e-3
-    // lossless, 6.2e-4 laminar and 1.5e-3 with Zielke friction, against 5e-8 here.
     let jumpy = |tolerance: Option<f64>| {
-        let s = lumped_slave("jumpy");
+        let s = slave("jumpy");
         set_reals(&s, &SIXTY_HZ);
         let st = s.setup_experiment(tolerance, 0.0, None);
         ok(&s, st, "fmi2SetupExperiment");

@@ -220,7 +220,8 @@ impl History {
     }
 
     /// As [`History::locate`], but at the time of a jump its left limit (the record
-    /// before the right one), with its derivative.
+    /// before the right one), with its derivative. Out of line: only at breakpoints.
+    #[inline(never)]
     pub fn locate_left(&self, s: f64) -> Locus {
         if self.len >= 2 && s >= self.times[self.first] {
             let k = self.last_at_or_before(s, self.len - 1);
@@ -249,8 +250,8 @@ impl History {
         locus
     }
 
-    /// [`History::locate`] without the memo.
-    #[inline]
+    /// [`History::locate`] without the memo (inlined there: the valve end's reads).
+    #[inline(always)]
     fn search(&self, s: f64) -> Locus {
         debug_assert!(self.len > 0, "locate in an empty history");
         let newest = self.len - 1;
@@ -287,7 +288,7 @@ impl History {
     /// The index (oldest 0) of the last record at or before `s` (the right limit of a jump
     /// at `s`), given `times[first] <= s`: a few steps from the last one found, else by
     /// bisection.
-    #[inline]
+    #[inline(always)]
     fn last_at_or_before(&self, s: f64, newest: usize) -> usize {
         if s >= self.times[self.slot(newest)] {
             return newest;

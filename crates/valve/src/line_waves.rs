@@ -111,6 +111,9 @@ pub struct LineWaves {
     /// pair of records (so never more than the history's capacity).
     arrivals: Vec<f64>,
     next: usize,
+    /// When the next tracked jump counts as arrived (see [`LineWaves::arrived`]; infinite:
+    /// none pending): kept with them, so that a read tests one time.
+    due: f64,
     /// The `t_j` of the last arrival crossed: reads from then on are at or after it (the
     /// right limit), whatever the rounding of `t - Ts`.
     crossed: f64,
@@ -204,6 +207,7 @@ impl LineWaves {
             lost: false,
             arrivals: Vec::with_capacity(capacity),
             next: 0,
+            due: f64::INFINITY,
             crossed: f64::NEG_INFINITY,
             rtol,
             factors: StepFactors::none(),
@@ -220,7 +224,7 @@ impl LineWaves {
     #[inline]
     pub fn incoming(&self, line: &Line, t: f64) -> Sample {
         let c = 2 * (line.segments - 1);
-        match self.arrived(line, t) {
+        match self.arrived(t) {
             Some(tj) => self.history.sample(&self.history.locate_left(tj), c),
             None => self.history.at((t - line.delay).max(self.crossed), c),
         }
@@ -231,8 +235,15 @@ impl LineWaves {
     /// (`OdeSystem::breakpoint`).
     #[inline]
     pub fn breakpoint(&self, line: &Line, t_end: f64) -> Option<f64> {
-        let tj = *self.arrivals.get(self.next)?;
-        self.arrived(line, t_end).map(|_| tj + line.delay)
+        self.arrived(t_end).map(|tj| tj + line.delay)
+    }
+
+    /// Whether no tracked jump arrives in a step from `t` to `t1`: none is pending by `t1`,
+    /// and the step is at most a delay long, so that none recorded within it arrives
+    /// before `t1` either.
+    #[inline]
+    pub fn quiet(&self, line: &Line, t: f64, t1: f64) -> bool {
+        t1 - t <= line.delay && t1 < self.due
     }
 
     /// The time `t_j` of the next tracked jump when it has arrived at `t` and is not
@@ -240,17 +251,26 @@ impl LineWaves {
     /// communication point it should meet (after `Ts / h` steps of `h`) differ by a few
     /// ulp, and which side of it the rounding falls on must not decide whether the
     /// output there is the jump's left limit or its right.
-    #[inline]
-    fn arrived(&self, line: &Line, t: f64) -> Option<f64> {
-        let tj = *self.arrivals.get(self.next)?;
-        (t >= tj + line.delay - 16.0 * f64::EPSILON * t.abs()).then_some(tj)
+    #[inline(always)]
+    fn arrived(&self, t: f64) -> Option<f64> {
+        if t >= self.due {
+            self.arrivals.get(self.next).copied()
+        } else {
+            None
+        }
+    }
+
+    /// `due` for the next tracked jump (after any change of `arrivals` or `next`).
+    fn set_due(&mut self, line: &Line) {
+        self.due = due(line, self.arrivals.get(self.next).copied());
     }
 
     /// Where the nodes' arriving waves are read for a record at `t`: one delay back, at the
     /// left limit of a tracked jump arriving now when `left`, else at or after the last
     /// one crossed.
+    #[inline(always)]
     fn arriving_locus(&self, line: &Line, t: f64, left: bool) -> Locus {
-        match self.arrived(line, t) {
+        match self.arrived(t) {
             Some(tj) if left => self.history.locate_left(tj),
             _ => self.history.locate((t - line.delay).max(self.crossed)),
         }
@@ -294,15 +314,22 @@ impl LineWaves {
     /// is at `(p1, p1')`. When `t` is a breakpoint (a tracked jump arrives), this is its
     /// left limit and the arrival is crossed: `true`, and the caller records the right
     /// limit with [`LineWaves::refresh`] (`p1'` jumps there too).
+    #[inline]
     pub fn record(&mut self, line: &Line, t: f64, Q_p: Sample, p1: Sample) -> bool {
         let dt = t - self.time();
-        let locus = self.arriving_locus(line, t, true);
-        self.solve_at(line, t, dt, Q_p, p1, &locus);
+        self.solve_at(line, t, dt, Q_p, p1, true);
         self.history.record(t, &self.samples);
+        t >= self.due && self.cross(line, t)
+    }
+
+    /// The tracked jumps that have arrived at `t` are crossed: reads go on at or after them.
+    #[inline(never)]
+    fn cross(&mut self, line: &Line, t: f64) -> bool {
         let mut crossed = false;
-        while let Some(tj) = self.arrived(line, t) {
+        while let Some(tj) = self.arrived(t) {
             self.crossed = tj;
             self.next += 1;
+            self.set_due(line);
             crossed = true;
         }
         crossed
@@ -315,8 +342,7 @@ impl LineWaves {
         let t = self.time();
         // The memory states of the newest record become those of the left limit: undo
         // nothing, the jump is a step of zero length from them.
-        let locus = self.arriving_locus(line, t, false);
-        self.solve_at(line, t, 0.0, Q_p, p1, &locus);
+        self.solve_at(line, t, 0.0, Q_p, p1, false);
         let channels = self.history.channels();
         let unchanged = (0..channels).all(|c| self.history.newest(c) == self.samples[c]);
         if unchanged {
@@ -327,6 +353,7 @@ impl LineWaves {
         let pending = &self.arrivals[self.next..];
         if kept && tracked && pending.last() != Some(&t) {
             self.arrivals.push(t);
+            self.set_due(line);
         }
     }
 
@@ -347,15 +374,17 @@ impl LineWaves {
         })
     }
 
-    /// Every node and the valve end at `t`, `dt` after the newest record, into
+    /// Every node and the valve end at `t`, `dt` after the newest record (reading the
+    /// arriving waves at a tracked jump's left limit when `left`, see `arriving_locus`), into
     /// `self.samples` (and the memory states and pump figures updated).
-    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample, at: &Locus) {
+    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample, left: bool) {
         let n = line.segments;
         if self.samples.len() != 2 * n {
             self.samples = vec![(0.0, 0.0); 2 * n];
             self.arriving = vec![(0.0, 0.0); 2 * n];
         }
-        self.history.sample_into(at, &mut self.arriving);
+        let at = self.arriving_locus(line, t, left);
+        self.history.sample_into(&at, &mut self.arriving);
         match &line.memory {
             None => self.solve_steady(line, Q_p),
             Some(m) => {
@@ -551,6 +580,7 @@ impl LineWaves {
         self.pump_flow = m.pump_flow;
         (self.next, self.crossed) = (m.arrivals.1, m.arrivals.2);
         self.arrivals.truncate(m.arrivals.0);
+        self.set_due(line);
         self.factors = StepFactors::none();
         let reach = self.time() - line.delay;
         match self.history.oldest_time() {
@@ -605,7 +635,13 @@ impl LineWaves {
         let to_come = pending
             .iter()
             .all(|tj| tj + line.delay > time && *tj <= time);
-        if self.next > self.arrivals.len() || !in_order || !to_come || self.crossed > time {
+        let due_kept = self.due == due(line, pending.first().copied());
+        if self.next > self.arrivals.len()
+            || !in_order
+            || !to_come
+            || !due_kept
+            || self.crossed > time
+        {
             return Err("the line's tracked jumps are not in order or not to come".into());
         }
         if !(self.rtol > 0.0 && self.rtol < 1.0) {
@@ -616,6 +652,15 @@ impl LineWaves {
         }
         Ok(())
     }
+}
+
+/// When a tracked jump at `tj` counts as arrived (infinite for none): one delay later, less
+/// 16 ulp of that time (see [`LineWaves::arrived`]).
+fn due(line: &Line, tj: Option<f64>) -> f64 {
+    tj.map_or(f64::INFINITY, |tj| {
+        let b = tj + line.delay;
+        b - 16.0 * f64::EPSILON * b.abs()
+    })
 }
 
 /// The impedances of node `j`'s friction over a record step (no memory yet: `M = K = 0`).

@@ -501,6 +501,8 @@ impl StepExcitation<'_> {
 pub struct LineFeed<'a> {
     pub line: &'a Line,
     pub waves: RefCell<&'a mut LineWaves>,
+    /// No tracked jump of the waves arrives within the step (see `ValveOde::quiet`).
+    pub quiet: bool,
 }
 
 impl LineFeed<'_> {
@@ -531,9 +533,11 @@ pub struct ValveOde<'a> {
     inputs_at_t1: Inputs,
     valve_inputs_at_t1: Inputs,
     /// `t1` when `valve_inputs_at_t1` holds for every evaluation there (NaN otherwise):
-    /// with a line, when the waves it reads at `t1` were recorded before the step and no
-    /// breakpoint lies in it (after one the read at `t1` may change).
+    /// with a line, when the step is `quiet`.
     valve_t1: f64,
+    /// No tracked jump of the line's waves arrives within the step (docs/model.md
+    /// section 8.6; see `LineWaves::quiet`). Always without a line.
+    quiet: bool,
     /// The valve's inputs are the same at every `t` of the step (held inputs, no line):
     /// every stage takes `valve_inputs_at_t1`, what a co-simulation master's steps cost.
     held: bool,
@@ -551,14 +555,10 @@ impl<'a> ValveOde<'a> {
     ) -> Self {
         let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
         let mut valve_inputs_at_t1 = inputs_at_t1;
-        let mut valve_t1 = t1;
+        let mut quiet = true;
         if let Some(feed) = &line {
             valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
-            let waves = feed.waves.borrow();
-            let recorded = t1 - feed.line.delay <= waves.time();
-            if !recorded || waves.breakpoint(feed.line, t1).is_some() {
-                valve_t1 = f64::NAN;
-            }
+            quiet = feed.quiet;
         }
         ValveOde {
             valve,
@@ -568,7 +568,8 @@ impl<'a> ValveOde<'a> {
             t1,
             inputs_at_t1,
             valve_inputs_at_t1,
-            valve_t1,
+            valve_t1: if quiet { t1 } else { f64::NAN },
+            quiet,
             line,
         }
     }
@@ -629,6 +630,9 @@ impl OdeSystem<4> for ValveOde<'_> {
     /// The next arrival of a tracked jump of the waves (docs/model.md section 8.6).
     #[inline(always)]
     fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
+        if self.quiet {
+            return None;
+        }
         let feed = self.line.as_ref()?;
         feed.waves.borrow().breakpoint(feed.line, t_end)
     }

@@ -693,6 +693,7 @@ impl Simulation {
         let feed = match (&self.line, &mut self.waves) {
             (Some((line, _)), Some(waves)) => Some(LineFeed {
                 line,
+                quiet: waves.quiet(line, t, t_end),
                 waves: RefCell::new(waves),
             }),
             _ => None,
