@@ -433,6 +433,7 @@ impl<const N: usize> Integrator<N> {
             && self.control.err_prev < CHEAP_TRY_BELOW
             && self.adams.spaced_as(span, t)
             && span <= self.settings.max_step
+            && span <= sys.step_limit()
             && self.fsal.holds(t, y)
             && sys.breakpoint(t, t + span).is_none()
     }
@@ -519,7 +520,7 @@ impl<const N: usize> Integrator<N> {
             self.fresh_start(sys, &call, &mut at);
         }
         loop {
-            let step = self.control.next_step(&call, at.t);
+            let step = self.control.next_step(&call, at.t, sys.step_limit());
             // A breakpoint within the time resolution after the step's end is at its end.
             let breakpoint = sys.breakpoint(at.t, step.t_new + call.dir * call.t_res);
             let step = step.cut_at(&call, at.t, breakpoint);

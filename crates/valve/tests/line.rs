@@ -223,30 +223,69 @@ fn vibrating_p1(friction: i32, rtol: Option<f64>, n: usize, q: impl Fn(usize) ->
 /// `Q_p` before step `k`.
 type Pattern = dyn Fn(usize) -> f64;
 
+/// The worst relative difference of `p1` (against 1e5 Pa at least) between the runs at the
+/// tolerances `a` and `b`, with `Q_p` set by `q`.
+fn p1_apart(friction: i32, q: &Pattern, a: Option<f64>, b: Option<f64>) -> f64 {
+    let a = vibrating_p1(friction, a, 1000, q);
+    let b = vibrating_p1(friction, b, 1000, q);
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs() / y.abs().max(1e5))
+        .fold(0.0, f64::max)
+}
+
+/// `Q_p` sampled from a 50 Hz sine (a jump at every step, of 0.3 % of the flow at most),
+/// and jumps of up to 10 % at every step.
+fn smooth(k: usize) -> f64 {
+    1.2e-4 * (1.0 + 0.1 * (2.0 * PI * 50.0 * k as f64 * H).sin())
+}
+
+fn jumps(k: usize) -> f64 {
+    1.2e-4 * (1.0 + 0.1 * ((k % 7) as f64 - 3.0) / 3.0)
+}
+
 #[test]
 fn an_input_changed_at_every_step_converges_with_each_friction() {
     // A jump once gave the memory's right limit the rates of its fastest terms, which no
     // record step resolves: Zielke's p1 was 0.15 (smooth) and 0.64 (jumps) off here, and
-    // rtol 1e-10 itself wrong (docs/model.md section 8.3). Bounds near what each achieves.
-    let smooth = |k: usize| 1.2e-4 * (1.0 + 0.1 * (2.0 * PI * 50.0 * k as f64 * H).sin());
-    let jumps = |k: usize| 1.2e-4 * (1.0 + 0.1 * ((k % 7) as f64 - 3.0) / 3.0);
+    // rtol 1e-10 itself wrong (docs/model.md section 8.3). Then the jumps' arrivals were
+    // smeared over the solver's steps: 5.9e-5 to 5.4e-3 off; now they are tracked and the
+    // interpolation of the waves is under error control (section 8.6). Bounds near what
+    // each achieves.
     let cases: [(&str, &Pattern, [f64; 3]); 2] = [
-        ("smooth", &smooth, [8e-5, 1e-4, 1.4e-4]),
-        ("jumps", &jumps, [7e-3, 4e-4, 3e-4]),
+        ("smooth", &smooth, [5e-10, 5e-6, 4e-6]),
+        ("jumps", &jumps, [1e-6, 1.8e-5, 7e-5]),
     ];
     for (name, q, bounds) in cases {
         for (friction, bound) in (0..3).zip(bounds) {
-            let a = vibrating_p1(friction, None, 1000, q);
-            let b = vibrating_p1(friction, Some(1e-10), 1000, q);
-            let worst = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (x - y).abs() / y.abs().max(1e5))
-                .fold(0.0, f64::max);
-            eprintln!("{name}, friction {friction}: {worst:e}");
+            let worst = p1_apart(friction, q, None, Some(1e-10));
             assert!(
                 worst <= bound,
                 "{name}, friction {friction}: p1 {worst:e} off rtol 1e-10's"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_tight_reference_is_converged_but_for_zielke_jumps() {
+    // The test above measures the default tolerance against rtol 1e-10; here that
+    // reference against rtol 1e-12. Once the two tight runs took the same steps (one per
+    // call) and shared the interpolation's error, so that they agreed to 1e-12 while
+    // 1e-12 was 3.6e-8 to 5.8e-6 away. Now within about the default's distance from it,
+    // except with Zielke friction and jumps (1.2e-4): the right limit of a jump leaves
+    // the fastest memory terms' decay to the next record step (section 8.3), which
+    // depends on the steps. Bounds near what each achieves.
+    let cases: [(&str, &Pattern, [f64; 3]); 2] = [
+        ("smooth", &smooth, [2e-7, 1.5e-6, 3.5e-6]),
+        ("jumps", &jumps, [8e-7, 1.2e-5, 1.6e-4]),
+    ];
+    for (name, q, bounds) in cases {
+        for (friction, bound) in (0..3).zip(bounds) {
+            let worst = p1_apart(friction, q, Some(1e-10), Some(1e-12));
+            assert!(
+                worst <= bound,
+                "{name}, friction {friction}: rtol 1e-10 {worst:e} off rtol 1e-12"
             );
         }
     }
