@@ -902,6 +902,91 @@ mod tests {
         integrator_after_adams_steps, rel_err, tol4, Linear, Smooth, M4, V4,
     };
 
+    /// `y_i' = (i + 1) u(t)`, `u` jumping from 1 to 3 at `T_JUMP`, a breakpoint it
+    /// reports (its left limit until a step ends there), with the accepted step ends and
+    /// an optional step limit.
+    struct Kinked {
+        crossed: std::cell::Cell<bool>,
+        ends: std::cell::RefCell<Vec<f64>>,
+        limit: f64,
+    }
+
+    const T_JUMP: f64 = 0.3;
+
+    impl Kinked {
+        fn new(limit: f64) -> Self {
+            Kinked {
+                crossed: false.into(),
+                ends: Vec::new().into(),
+                limit,
+            }
+        }
+
+        fn exact(t: f64) -> V4 {
+            let s = if t < T_JUMP {
+                t
+            } else {
+                T_JUMP + 3.0 * (t - T_JUMP)
+            };
+            V4::new(1.0, 2.0, 3.0, 4.0) * s
+        }
+    }
+
+    impl OdeSystem<4> for Kinked {
+        fn rhs(&self, t: f64, _y: &V4) -> V4 {
+            let right = t > T_JUMP || (t == T_JUMP && self.crossed.get());
+            V4::new(1.0, 2.0, 3.0, 4.0) * if right { 3.0 } else { 1.0 }
+        }
+        fn jacobian(&self, _t: f64, _y: &V4) -> (M4, V4) {
+            (M4::zeros(), V4::zeros())
+        }
+        fn accepted(&self, t: f64, _y: &V4, _f: &V4) {
+            self.ends.borrow_mut().push(t);
+            if t >= T_JUMP {
+                self.crossed.set(true);
+            }
+        }
+        fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
+            (!self.crossed.get() && T_JUMP <= t_end).then_some(T_JUMP)
+        }
+        fn step_limit(&self) -> f64 {
+            self.limit
+        }
+    }
+
+    #[test]
+    fn a_step_ends_on_the_breakpoint_and_the_next_starts_from_its_right_limit() {
+        // The solution is linear on either side: exact to round-off only if no step
+        // straddles the jump and the step after it starts from the right limit (without
+        // the breakpoint this fails).
+        for calls in [1, 7, 100] {
+            let sys = Kinked::new(f64::INFINITY);
+            let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+            let mut y = V4::zeros();
+            for k in 0..calls {
+                let (t0, t1) = (k as f64 / calls as f64, (k + 1) as f64 / calls as f64);
+                integ.advance(&sys, t0, &mut y, t1).unwrap();
+            }
+            assert!(
+                (y - Kinked::exact(1.0)).amax() < 1e-13,
+                "{calls} calls: {y}"
+            );
+            assert!(sys.ends.borrow().contains(&T_JUMP), "{calls} calls");
+        }
+    }
+
+    #[test]
+    fn the_systems_step_limit_caps_every_step() {
+        let sys = Kinked::new(0.01);
+        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+        let mut y = V4::zeros();
+        integ.advance(&sys, 0.0, &mut y, 1.0).unwrap();
+        let ends = sys.ends.borrow();
+        let longest = ends.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        assert!(longest <= 0.01 * (1.0 + 1e-12), "{longest}");
+        assert!(ends.len() >= 100, "{}", ends.len());
+    }
+
     #[test]
     fn linear_nonstiff_matches_matrix_exponential() {
         let prob = Linear::new(-12.7, -455.0, -221.0, 314.0);
