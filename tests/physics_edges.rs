@@ -260,9 +260,10 @@ fn contradicting_settings_are_refused_when_initialisation_ends() {
 /// p1 after 10 ms with the built-in ripple at `n_p` (z = 10: f_z = n_p / 6 Hz), at
 /// `tolerance` and communication step `h`; and the most work one step took.
 fn ripple_run(n_p: f64, tolerance: f64, h: f64) -> (f64, u64) {
-    // Lumped in every variant: with a line, the waves' interpolation under error control
-    // (docs/model.md section 8.6), the worst n_p is still 1.3e-9 (lossless), 6.5e-10
-    // (laminar) and 3.3e-7 (Zielke) off, above the bounds the solver alone meets here.
+    // Lumped in every variant: with a line the waves are interpolated between the solver's
+    // step ends, outside its error control, which leaves the worst n_p 1.3e-9 (lossless),
+    // 6.5e-10 (laminar) and 3.3e-7 (Zielke) off (docs/model.md section 8.6), above the
+    // bounds the solver alone meets here.
     let s = lumped_slave("ripple");
     set_reals(&s, &[("n_p", n_p), ("ripple_delta", 0.05)]);
     let st = s.setup_experiment(Some(tolerance), 0.0, None);

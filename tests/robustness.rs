@@ -598,10 +598,10 @@ fn every_tunable_parameter_changed_at_every_step_is_taken_as_a_tight_tolerance_t
     // run must be the one a solver at rtol 1e-10 computes for the same jumps, to what
     // rtol 1e-6 promises: each jump is taken where it happens, none is smeared or lost.
     //
-    // Lumped in every variant: with a line the jumps are tracked and the waves'
-    // interpolation is under error control (docs/model.md section 8.6), but p1 is still
-    // 8.1e-7 (lossless), 1.1e-5 (laminar) and 1.7e-5 (Zielke) off rtol 1e-10's, against
-    // 5e-8 here (was 6.6e-3, 6.2e-4 and 1.5e-3).
+    // Lumped in every variant: with a line the jumps' arrivals are tracked (docs/model.md
+    // section 8.6), but the waves are still interpolated between step ends outside the
+    // error control: p1 2.8e-6 (lossless), 1.6e-5 (laminar) and 1.3e-4 (Zielke) off rtol
+    // 1e-10's, against 5e-8 here (was 6.6e-3, 6.2e-4 and 1.5e-3).
     let jumpy = |tolerance: Option<f64>| {
         let s = lumped_slave("jumpy");
         set_reals(&s, &SIXTY_HZ);

@@ -222,14 +222,13 @@ impl StepControl {
         !(self.h > 0.0 && self.h.is_finite())
     }
 
-    /// The landing rule: the next step from `t` is the proposal (at most the system's
-    /// `limit`, see `OdeSystem::step_limit`), or, when what remains
+    /// The landing rule: the next step from `t` is the proposal, or, when what remains
     /// of the call exceeds the proposal by at most `LAND_STRETCH` of it (or by less than
     /// the time resolution), the remainder, so that the call ends exactly on t_end.
     #[inline(always)]
-    pub(crate) fn next_step(&self, call: &Call, t: f64, limit: f64) -> Step {
+    pub(crate) fn next_step(&self, call: &Call, t: f64) -> Step {
         let remaining = (call.t_end - t).abs();
-        let h_prop = self.h.min(call.max_step).min(limit);
+        let h_prop = self.h.min(call.max_step);
         let tail = remaining - h_prop;
         let last = tail <= LAND_STRETCH * h_prop || tail <= call.t_res;
         let h = if last { remaining } else { h_prop };

@@ -373,14 +373,6 @@ impl History {
         self.sample(&self.locate(s), c)
     }
 
-    /// The record `k` before the newest (`k < len`): its time and channel `c`.
-    #[inline]
-    pub fn back(&self, k: usize, c: usize) -> (f64, Sample) {
-        let slot = self.slot(self.len - 1 - k);
-        let a = (slot * self.channels + c) * 2;
-        (self.times[slot], (self.data[a], self.data[a + 1]))
-    }
-
     /// The newest record of channel `c`.
     pub fn newest(&self, c: usize) -> Sample {
         let a = (self.slot(self.len - 1) * self.channels + c) * 2;

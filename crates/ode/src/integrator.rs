@@ -433,7 +433,6 @@ impl<const N: usize> Integrator<N> {
             && self.control.err_prev < CHEAP_TRY_BELOW
             && self.adams.spaced_as(span, t)
             && span <= self.settings.max_step
-            && span <= sys.step_limit()
             && self.fsal.holds(t, y)
             && sys.breakpoint(t, t + span).is_none()
     }
@@ -520,7 +519,7 @@ impl<const N: usize> Integrator<N> {
             self.fresh_start(sys, &call, &mut at);
         }
         loop {
-            let step = self.control.next_step(&call, at.t, sys.step_limit());
+            let step = self.control.next_step(&call, at.t);
             // A breakpoint within the time resolution after the step's end is at its end.
             let breakpoint = sys.breakpoint(at.t, step.t_new + call.dir * call.t_res);
             let step = step.cut_at(&call, at.t, breakpoint);
@@ -903,22 +902,19 @@ mod tests {
     };
 
     /// `y_i' = (i + 1) u(t)`, `u` jumping from 1 to 3 at `T_JUMP`, a breakpoint it
-    /// reports (its left limit until a step ends there), with the accepted step ends and
-    /// an optional step limit.
+    /// reports (its left limit until a step ends there), with the accepted step ends.
     struct Kinked {
         crossed: std::cell::Cell<bool>,
         ends: std::cell::RefCell<Vec<f64>>,
-        limit: f64,
     }
 
     const T_JUMP: f64 = 0.3;
 
     impl Kinked {
-        fn new(limit: f64) -> Self {
+        fn new() -> Self {
             Kinked {
                 crossed: false.into(),
                 ends: Vec::new().into(),
-                limit,
             }
         }
 
@@ -949,9 +945,6 @@ mod tests {
         fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
             (!self.crossed.get() && T_JUMP <= t_end).then_some(T_JUMP)
         }
-        fn step_limit(&self) -> f64 {
-            self.limit
-        }
     }
 
     #[test]
@@ -960,7 +953,7 @@ mod tests {
         // straddles the jump and the step after it starts from the right limit (without
         // the breakpoint this fails).
         for calls in [1, 7, 100] {
-            let sys = Kinked::new(f64::INFINITY);
+            let sys = Kinked::new();
             let mut integ = Integrator::new(tol4(1e-6, 1e-9));
             let mut y = V4::zeros();
             for k in 0..calls {
@@ -973,18 +966,6 @@ mod tests {
             );
             assert!(sys.ends.borrow().contains(&T_JUMP), "{calls} calls");
         }
-    }
-
-    #[test]
-    fn the_systems_step_limit_caps_every_step() {
-        let sys = Kinked::new(0.01);
-        let mut integ = Integrator::new(tol4(1e-6, 1e-9));
-        let mut y = V4::zeros();
-        integ.advance(&sys, 0.0, &mut y, 1.0).unwrap();
-        let ends = sys.ends.borrow();
-        let longest = ends.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
-        assert!(longest <= 0.01 * (1.0 + 1e-12), "{longest}");
-        assert!(ends.len() >= 100, "{}", ends.len());
     }
 
     #[test]

@@ -26,12 +26,4 @@ pub trait OdeSystem<const N: usize> {
     fn breakpoint(&self, _t: f64, _t_end: f64) -> Option<f64> {
         None
     }
-
-    /// The longest next step the system allows from its last accepted point, for an error
-    /// of its own the integrator's estimate does not see (a delay equation's history
-    /// interpolated between step ends, say). Infinite by default.
-    #[inline(always)]
-    fn step_limit(&self) -> f64 {
-        f64::INFINITY
-    }
 }

@@ -120,9 +120,6 @@ pub struct LineWaves {
     /// The solver's relative tolerance: a jump is tracked when it exceeds that of `p1`
     /// (see [`LineWaves::jump_tracked`]).
     rtol: f64,
-    /// The longest next step at which the waves' interpolation keeps to that tolerance
-    /// (see [`LineWaves::interpolation_limit`]).
-    limit: f64,
     /// The memory's factors of the last record step: saved with the rest, since the
     /// next step may reuse them (see `solve_at`).
     factors: StepFactors,
@@ -211,7 +208,6 @@ impl LineWaves {
             arrivals: Vec::with_capacity(capacity),
             next: 0,
             due: f64::INFINITY,
-            limit: f64::INFINITY,
             crossed: f64::NEG_INFINITY,
             rtol,
             factors: StepFactors::none(),
@@ -323,50 +319,7 @@ impl LineWaves {
         let dt = t - self.time();
         self.solve_at(line, t, dt, Q_p, p1, true);
         self.history.record(t, &self.samples);
-        if let Some(limit) = self.interpolation_limit(line) {
-            self.limit = limit;
-        }
         t >= self.due && self.cross(line, t)
-    }
-
-    /// The longest next step the waves allow (`OdeSystem::step_limit`).
-    #[inline]
-    pub fn step_limit(&self) -> f64 {
-        self.limit
-    }
-
-    /// The record gap at which the cubic Hermite interpolation of the two waves at the
-    /// valve end (the one it reads, the one it sends) keeps within the solver's tolerance
-    /// on `p1`: its error `g^4 |y''''| / 384` at most `rtol (|y| + 1e5 Pa)`, with `y''''`
-    /// the change of the interpolating cubics' third derivatives over the last two record
-    /// intervals, per mean gap (docs/model.md section 8.6). At least the history's
-    /// record gap (thinning keeps no denser records); `None` when those intervals hold a
-    /// jump (or there are not two yet).
-    #[inline]
-    fn interpolation_limit(&self, line: &Line) -> Option<f64> {
-        let h = &self.history;
-        if h.len() < 3 {
-            return None;
-        }
-        let n = line.segments;
-        let (t2, t1, t0) = (h.back(0, 0).0, h.back(1, 0).0, h.back(2, 0).0);
-        let (gb, ga) = (t2 - t1, t1 - t0);
-        if !(ga > 0.0 && gb > 0.0) {
-            return None;
-        }
-        // The third derivative of the cubic Hermite interpolant over a gap g.
-        let third =
-            |a: Sample, b: Sample, g: f64| (12.0 * (a.0 - b.0) / g + 6.0 * (a.1 + b.1)) / (g * g);
-        let mut limit = f64::INFINITY;
-        for c in [2 * n - 2, 2 * n - 1] {
-            let (y0, y1, y2) = (h.back(2, c).1, h.back(1, c).1, h.back(0, c).1);
-            let fourth = (third(y1, y2, gb) - third(y0, y1, ga)) / (0.5 * (ga + gb));
-            let tol = self.rtol * (y2.0.abs() + NOMINAL[P1]);
-            // g^4 = 384 tol / |y''''|, with a safety factor on g.
-            let g = 0.8 * (384.0 * tol / fourth.abs()).sqrt().sqrt();
-            limit = limit.min(g);
-        }
-        Some(limit.max(h.min_gap()))
     }
 
     /// The tracked jumps that have arrived at `t` are crossed: reads go on at or after them.
@@ -628,7 +581,6 @@ impl LineWaves {
         (self.next, self.crossed) = (m.arrivals.1, m.arrivals.2);
         self.arrivals.truncate(m.arrivals.0);
         self.set_due(line);
-        self.limit = self.interpolation_limit(line).unwrap_or(f64::INFINITY);
         self.factors = StepFactors::none();
         let reach = self.time() - line.delay;
         match self.history.oldest_time() {
@@ -692,7 +644,7 @@ impl LineWaves {
         {
             return Err("the line's tracked jumps are not in order or not to come".into());
         }
-        if !(self.rtol > 0.0 && self.rtol < 1.0) || !(self.limit > 0.0) {
+        if !(self.rtol > 0.0 && self.rtol < 1.0) {
             return Err(format!(
                 "the line's tolerance {} is not in (0, 1)",
                 self.rtol

@@ -627,16 +627,6 @@ impl OdeSystem<4> for ValveOde<'_> {
         }
     }
 
-    /// The longest next step the line's interpolated waves allow (docs/model.md section
-    /// 8.6).
-    #[inline(always)]
-    fn step_limit(&self) -> f64 {
-        match &self.line {
-            Some(feed) => feed.waves.borrow().step_limit(),
-            None => f64::INFINITY,
-        }
-    }
-
     /// The next arrival of a tracked jump of the waves (docs/model.md section 8.6).
     #[inline(always)]
     fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {

@@ -249,12 +249,13 @@ fn an_input_changed_at_every_step_converges_with_each_friction() {
     // A jump once gave the memory's right limit the rates of its fastest terms, which no
     // record step resolves: Zielke's p1 was 0.15 (smooth) and 0.64 (jumps) off here, and
     // rtol 1e-10 itself wrong (docs/model.md section 8.3). Then the jumps' arrivals were
-    // smeared over the solver's steps: 5.9e-5 to 5.4e-3 off; now they are tracked and the
-    // interpolation of the waves is under error control (section 8.6). Bounds near what
-    // each achieves.
+    // smeared over the solver's steps: 5.9e-5 to 5.4e-3 off; now they are tracked
+    // (section 8.6). Bounds near what each achieves; but both runs take one step per call
+    // here and so share the interpolation's error between step ends, which the test
+    // below measures.
     let cases: [(&str, &Pattern, [f64; 3]); 2] = [
-        ("smooth", &smooth, [5e-10, 5e-6, 4e-6]),
-        ("jumps", &jumps, [1e-6, 1.8e-5, 7e-5]),
+        ("smooth", &smooth, [1e-11, 4e-9, 1.5e-6]),
+        ("jumps", &jumps, [2e-6, 7e-6, 6e-5]),
     ];
     for (name, q, bounds) in cases {
         for (friction, bound) in (0..3).zip(bounds) {
@@ -268,17 +269,17 @@ fn an_input_changed_at_every_step_converges_with_each_friction() {
 }
 
 #[test]
-fn the_tight_reference_is_converged_but_for_zielke_jumps() {
+fn the_tight_references_differ_by_the_interpolation_between_step_ends() {
     // The test above measures the default tolerance against rtol 1e-10; here that
-    // reference against rtol 1e-12. Once the two tight runs took the same steps (one per
-    // call) and shared the interpolation's error, so that they agreed to 1e-12 while
-    // 1e-12 was 3.6e-8 to 5.8e-6 away. Now within about the default's distance from it,
-    // except with Zielke friction and jumps (1.2e-4): the right limit of a jump leaves
-    // the fastest memory terms' decay to the next record step (section 8.3), which
-    // depends on the steps. Bounds near what each achieves.
+    // reference against rtol 1e-12, whose smaller steps record the waves more densely.
+    // The reference is not converged: the two differ by as much as the default differs
+    // from rtol 1e-10, or more, since the waves are interpolated between step ends
+    // outside the error control, and jumps closer than the history's record gap are
+    // merged (docs/model.md section 8.6). These bounds, near what each achieves, are the
+    // line's accuracy with the input changed at every step.
     let cases: [(&str, &Pattern, [f64; 3]); 2] = [
-        ("smooth", &smooth, [2e-7, 1.5e-6, 3.5e-6]),
-        ("jumps", &jumps, [8e-7, 1.2e-5, 1.6e-4]),
+        ("smooth", &smooth, [5e-8, 7e-7, 7.5e-6]),
+        ("jumps", &jumps, [3e-6, 2.7e-5, 1.6e-4]),
     ];
     for (name, q, bounds) in cases {
         for (friction, bound) in (0..3).zip(bounds) {
