@@ -501,7 +501,8 @@ impl StepExcitation<'_> {
 pub struct LineFeed<'a> {
     pub line: &'a Line,
     pub waves: RefCell<&'a mut LineWaves>,
-    /// No tracked jump of the waves arrives within the step (see `ValveOde::quiet`).
+    /// No tracked jump of the waves arrives within the step (docs/model.md section 8.6;
+    /// see `LineWaves::quiet`).
     pub quiet: bool,
 }
 
@@ -533,11 +534,8 @@ pub struct ValveOde<'a> {
     inputs_at_t1: Inputs,
     valve_inputs_at_t1: Inputs,
     /// `t1` when `valve_inputs_at_t1` holds for every evaluation there (NaN otherwise):
-    /// with a line, when the step is `quiet`.
+    /// with a line, when the step is `quiet` (see [`LineFeed`]).
     valve_t1: f64,
-    /// No tracked jump of the line's waves arrives within the step (docs/model.md
-    /// section 8.6; see `LineWaves::quiet`). Always without a line.
-    quiet: bool,
     /// The valve's inputs are the same at every `t` of the step (held inputs, no line):
     /// every stage takes `valve_inputs_at_t1`, what a co-simulation master's steps cost.
     held: bool,
@@ -555,10 +553,12 @@ impl<'a> ValveOde<'a> {
     ) -> Self {
         let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
         let mut valve_inputs_at_t1 = inputs_at_t1;
-        let mut quiet = true;
+        let mut valve_t1 = t1;
         if let Some(feed) = &line {
             valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
-            quiet = feed.quiet;
+            if !feed.quiet {
+                valve_t1 = f64::NAN;
+            }
         }
         ValveOde {
             valve,
@@ -568,8 +568,7 @@ impl<'a> ValveOde<'a> {
             t1,
             inputs_at_t1,
             valve_inputs_at_t1,
-            valve_t1: if quiet { t1 } else { f64::NAN },
-            quiet,
+            valve_t1,
             line,
         }
     }
@@ -630,10 +629,10 @@ impl OdeSystem<4> for ValveOde<'_> {
     /// The next arrival of a tracked jump of the waves (docs/model.md section 8.6).
     #[inline(always)]
     fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
-        if self.quiet {
+        let feed = self.line.as_ref()?;
+        if feed.quiet {
             return None;
         }
-        let feed = self.line.as_ref()?;
         feed.waves.borrow().breakpoint(feed.line, t_end)
     }
 }
