@@ -5,9 +5,9 @@
 #   3. cargo run --release -- package      (builds fmu/VibratingValve.fmu, the FMI 3.0
 #      fmu/VibratingValve-fmi3.fmu and the cross-check tree cross-check/fmus)
 #   4. cargo test --release --workspace
-#   4a. the FMU's Co-Simulation suites again with a 1 m line on (VV_TEST_LINE, the
-#      variant of crates/test-support/src/variant.rs): every suite with Zielke friction,
-#      the state, hostile and random suites with the other two frictions as well
+#   4a. the FMU's Co-Simulation suites (FMI 2.0 and 3.0) again with a 1 m line on
+#      (VV_TEST_LINE, the variant of crates/test-support/src/variant.rs): every suite with
+#      Zielke friction, the state, hostile and random suites with the other two as well
 #   4b. the integration and conformance suites (tests/*.rs, which load the real .so)
 #       again under valgrind memcheck: zero errors and zero definitely-lost bytes
 #   5. every platform: cargo run --release -- package --all-platforms installs the cross
@@ -17,7 +17,7 @@
 #      runs them natively, under wine and under qemu (tools/platforms/README.md)
 #   6. the Python tests of the FMU (tests/python), now with the FMU as it ships, in the
 #      venv target/test-venv, created from tests/python/requirements.txt when absent or
-#      out of date.
+#      out of date; those marked `line` again with a line on (VV_TEST_LINE).
 #   7. the study package (python/, vv-study) in the venv target/study-venv, with its
 #      native backend (crates/py) linted and built into it by maturin, and its tests.
 # Any failure stops the script with a non-zero exit code.
@@ -60,11 +60,12 @@ cargo test --release --workspace
 
 step "the FMU suites with a line (VV_TEST_LINE)"
 FMU_SUITES=(fmu_state bad_input robustness conformance random_calls state_machine concurrency
-    physics_edges importer tolerance_floor derivatives pump_ripple bit_identity model_exchange)
+    physics_edges importer tolerance_floor derivatives pump_ripple bit_identity model_exchange
+    fmi3 fmi3_state_machine random_calls_fmi3)
 VV_TEST_LINE=2 cargo test --release "${FMU_SUITES[@]/#/--test=}"
 for friction in 0 1; do
     VV_TEST_LINE=$friction cargo test --release --test=fmu_state --test=bad_input \
-        --test=robustness --test=random_calls
+        --test=robustness --test=random_calls --test=random_calls_fmi3
 done
 
 step "valgrind memcheck on the integration suites"
@@ -103,7 +104,7 @@ done
 # With a line (Zielke friction): the hostile and the random suites, fewer sequences.
 for exe in "${SUITES[@]}"; do
     case "$(basename "$exe")" in
-    bad_input-* | random_calls-*)
+    bad_input-* | random_calls-* | random_calls_fmi3-*)
         echo "valgrind with a line: $(basename "$exe")"
         VV_TEST_LINE=2 PROPTEST_CASES="${VALGRIND_LINE_PROPTEST_CASES:-8}" valgrind \
             --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite \
@@ -160,6 +161,12 @@ fi
 
 step "pytest tests/python"
 "$VENV/bin/python" -m pytest -q -p no:cacheprovider tests/python
+
+# The tests marked `line` again with a 1 m line (tests/python/variant.py), each friction.
+step "pytest tests/python with a line (VV_TEST_LINE, -m line)"
+for friction in 2 0; do
+    VV_TEST_LINE=$friction "$VENV/bin/python" -m pytest -q -p no:cacheprovider -m line tests/python
+done
 
 # 7. The study package (python/, vv-study) with its native backend (crates/py, the
 #    extension vv_native): the venv target/study-venv from python/requirements.txt (which

@@ -35,6 +35,7 @@ import numpy as np
 import pytest
 
 from test_fmu import _case_id, extract
+from variant import line_values
 from test_model_exchange import CASES as ME_CASES
 from test_model_exchange import (check_cvode_agrees_with_co_simulation_and_the_reference,
                                  check_euler_converges_to_co_simulation_at_first_order)
@@ -54,16 +55,18 @@ def require(path):
         )
 
 
-def run(fmu, fmi_type, stop_time=0.3, **kw):
+def run(fmu, fmi_type, stop_time=0.3, lumped=False, **kw):
+    """The 60 Hz case; with the line variant's line (variant.py) unless `lumped`."""
     import fmpy
 
+    line = {} if lumped else line_values()
     return fmpy.simulate_fmu(
         str(fmu),
         fmi_type=fmi_type,
         start_time=0.0,
         stop_time=stop_time,
         output_interval=1e-4,
-        start_values={"w0": 0.58e-3, "f_w": 60.0},
+        start_values={**line, "w0": 0.58e-3, "f_w": 60.0},
         output=["p1", "p2", "X", "V", "Q_v", "Q_t"],
         **kw,
     )
@@ -117,6 +120,7 @@ def variables_by_vr(root):
 # b, c. simulation ---------------------------------------------------------
 
 
+@pytest.mark.line
 def test_fmi3_co_simulation_equals_fmi2_bit_for_bit():
     require(FMU2)
     require(FMU3)
@@ -135,8 +139,8 @@ def amplitude(t, y, f):
 
 def test_fmi3_model_exchange_with_cvode_agrees_with_co_simulation():
     require(FMU3)
-    cs = run(FMU3, "CoSimulation", relative_tolerance=1e-10)
-    me = run(FMU3, "ModelExchange", solver="CVode", relative_tolerance=1e-10)
+    cs = run(FMU3, "CoSimulation", relative_tolerance=1e-10, lumped=True)
+    me = run(FMU3, "ModelExchange", solver="CVode", relative_tolerance=1e-10, lumped=True)
     assert np.array_equal(cs["time"], me["time"])
     # The last 0.2 s: 12 periods of 60 Hz, past the start.
     window = cs["time"] >= 0.1 - 1e-12

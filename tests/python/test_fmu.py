@@ -36,6 +36,7 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
 import reference as ref  # noqa: E402
+from variant import line_values  # noqa: E402
 
 FMU_PATH = REPO / "fmu" / "VibratingValve.fmu"
 REPORT_PATH = REPO / "target" / "accuracy_report.txt"
@@ -101,8 +102,10 @@ def variable_names(md):
 
 
 def simulate(fmu, start_values=None, stop_time=T_STOP, output_interval=DT, relative_tolerance=FMU_RTOL,
-             input=None, output=None, model_description=None):
-    """fmpy.simulate_fmu on the extracted FMU; communication step = output_interval."""
+             input=None, output=None, model_description=None, lumped=False):
+    """fmpy.simulate_fmu on the extracted FMU; communication step = output_interval. With
+    the line variant (variant.py) the line's start values come first, unless `lumped`: for
+    the comparisons with the lumped model's references."""
     import fmpy
 
     unzipdir, md = fmu
@@ -113,7 +116,7 @@ def simulate(fmu, start_values=None, stop_time=T_STOP, output_interval=DT, relat
         stop_time=stop_time,
         output_interval=output_interval,
         relative_tolerance=relative_tolerance,
-        start_values=start_values or {},
+        start_values={**({} if lumped else line_values()), **(start_values or {})},
         input=input,
         output=output or ["p1", "p2", "X"],
         validate=False,
@@ -261,7 +264,9 @@ def test_interface(fmu):
 def test_inputs_arrays_plausible(fmu):
     require_fmu()
     f, w0 = 60.0, 0.58e-3
-    res = as_result(simulate(fmu, input=sine_input(w0, f, DT), output=OUTPUTS))
+    # Lumped: the means are checked against the lumped model's steady state, which a line
+    # with friction moves (its pressure drop raises the pump's leakage).
+    res = as_result(simulate(fmu, input=sine_input(w0, f, DT), output=OUTPUTS, lumped=True))
     n = int(round(T_STOP / DT)) + 1
     assert res["t"].size == n, f"expected {n} samples, got {res['t'].size}"
     for name in OUTPUTS:
@@ -283,7 +288,7 @@ def test_inputs_arrays_plausible(fmu):
 def test_steady_state_model_md(fmu):
     """No vibration: the FMU sits at docs/model.md section 4.4's steady state."""
     require_fmu()
-    res = as_result(simulate(fmu, stop_time=0.5, output=OUTPUTS))
+    res = as_result(simulate(fmu, stop_time=0.5, output=OUTPUTS, lumped=True))
     for name in OUTPUTS:
         assert np.all(np.isfinite(res[name])), name
     # docs/model.md section 4.4: X = 3.0130 mm, p1 = 22.744 bar, p2 = 21.902 bar (half a unit of the last digit)
@@ -305,7 +310,7 @@ def test_q_p_input_is_used(fmu):
     """A constant Q_p input of 1.0e-4 m3/s gives the reference equilibrium for that flow."""
     require_fmu()
     arr = sine_input(0.0, 0.0, 0.01, t_stop=1.0, q_p=1.0e-4)
-    res = as_result(simulate(fmu, input=arr, stop_time=1.0, output=OUTPUTS))
+    res = as_result(simulate(fmu, input=arr, stop_time=1.0, output=OUTPUTS, lumped=True))
     eq = ref.equilibrium(ref.params_with(Q_p=1.0e-4))
     # after 1 s the slowest mode (~80 ms) has decayed by exp(-12)
     for name in ("X", "p1", "p2"):
@@ -318,6 +323,7 @@ def test_q_p_input_is_used(fmu):
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.line
 @pytest.mark.parametrize("relative", [False, True], ids=["paper", "relative"])
 def test_builtin_vibration_equals_inputs(fmu, relative):
     require_fmu()
@@ -377,7 +383,7 @@ def accuracy_results(fmu):
         try:
             for key, rtol in (("fmu", FMU_RTOL), ("fmu_default", FMU_DEFAULT_RTOL)):
                 res = simulate(fmu, start_values={"w0": w0, "f_w": f, "relative_opening": rel},
-                               relative_tolerance=rtol)
+                               relative_tolerance=rtol, lumped=True)
                 entry[key] = ref.analyse(as_result(res), f)
         except Exception as exc:  # reported by the test of this case
             entry["error"] = f"FMU run failed: {type(exc).__name__}: {exc}"
@@ -465,12 +471,13 @@ def run_libcosim(fmu_file, start_values, step_ns, end_ns, names):
     return out
 
 
+@pytest.mark.line
 def test_libcosim_matches_fmpy(fmu, fmu_file):
     require_fmu()
     step_ns, end_ns = 100_000, 1_000_000_000  # 1e-4 s, 1 s
     sv = {"w0": 0.00058, "f_w": 60.0}
     names = ["p1", "p2", "X"]
-    cosim = run_libcosim(fmu_file, sv, step_ns, end_ns, names)
+    cosim = run_libcosim(fmu_file, {**line_values(), **sv}, step_ns, end_ns, names)
     # libcosim calls fmi2SetupExperiment without a tolerance: so must FMPy, to
     # be the same case (drop DefaultExperiment.tolerance if there is one).
     _, md = fmu
@@ -549,7 +556,8 @@ def test_pump_ripple_vs_reference(fmu, z, n_p):
     delta = 0.05
     p = ref.params_with(z=z, n_p=n_p, ripple_delta=delta)
     f_z = ref.pump_ripple_frequency(p)
-    res = as_result(simulate(fmu, start_values={"z": z, "n_p": n_p, "ripple_delta": delta}))
+    res = as_result(simulate(fmu, start_values={"z": z, "n_p": n_p, "ripple_delta": delta},
+                             lumped=True))
     got = ref.analyse(res, f_z)
     want = ref.analyse(ref.simulate(params=p), f_z)
     print(f"\npump ripple z = {z}, f_z = {f_z:g} Hz: p2 amp FMU {got['p2_amp']:.6f} Pa, "
@@ -568,7 +576,7 @@ def test_steady_start_false(fmu):
     eq = ref.equilibrium()
     x0, p10, p20 = 2.9e-3, 2.0e6, 1.9e6
     res = as_result(simulate(fmu, stop_time=1.0, output=["p1", "p2", "X", "V"], start_values={
-        "steady_start": False, "X_start": x0, "p1_start": p10, "p2_start": p20}))
+        "steady_start": False, "X_start": x0, "p1_start": p10, "p2_start": p20}, lumped=True))
     want = ref.simulate(y0=[x0, 0.0, p10, p20], t_stop=1.0)
     assert res["X"][0] == pytest.approx(x0, rel=1e-12)
     assert res["p1"][0] == pytest.approx(p10, rel=1e-12)
@@ -609,7 +617,16 @@ def _slave(fmu, name):
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
     s.instantiate()
+    _apply_line(fmu, s)
     return s
+
+
+def _apply_line(fmu, s):
+    """The line variant's line (variant.py), set in Instantiated as the Rust suites do."""
+    line = line_values()
+    if line:
+        s.setReal(_vrs(fmu, ["L_line"]), [line["L_line"]])
+        s.setInteger(_vrs(fmu, ["line_friction"]), [line["line_friction"]])
 
 
 def _vrs(fmu, names):
@@ -640,6 +657,7 @@ def _bits(a):
     return np.ascontiguousarray(a, dtype=np.float64).tobytes()
 
 
+@pytest.mark.line
 def test_fmu_state_get_set_and_serialize_are_bit_identical(fmu, capsys):
     """The 60 Hz case: the state at 0.5 s, set back after stepping to 1 s, and serialized
     into a fresh instance, continues exactly as the uninterrupted run does."""
@@ -703,6 +721,7 @@ def test_fmu_state_get_set_and_serialize_are_bit_identical(fmu, capsys):
         s.freeInstance()
 
 
+@pytest.mark.line
 def test_fmu_state_through_simulate_fmu(fmu):
     """simulate_fmu(..., fmu_state=bytes) on a new instance continues a run bit for bit
     as the instance that wrote the state does (FMPy sets the state on an instantiated,
@@ -716,7 +735,8 @@ def test_fmu_state_through_simulate_fmu(fmu):
     common = dict(model_description=md, output_interval=DT, output=OUTPUTS, validate=False,
                   set_stop_time=False)
     writer = instantiate_fmu(unzipdir, md, "CoSimulation")
-    fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=0.5, start_values=CASE_60HZ,
+    settings = {**line_values(), **CASE_60HZ}
+    fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=0.5, start_values=settings,
                       fmu_instance=writer, terminate=False, **common)
     state = writer.getFMUstate()
     data = writer.serializeFMUstate(state)
@@ -730,7 +750,7 @@ def test_fmu_state_through_simulate_fmu(fmu):
     for name in ["time"] + OUTPUTS:
         assert _bits(restored[name]) == _bits(continued[name]), name
     # and it is the 60 Hz run (whose communication points differ from these by round-off)
-    whole = fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=1.0, start_values=CASE_60HZ,
+    whole = fmpy.simulate_fmu(unzipdir, start_time=0.0, stop_time=1.0, start_values=settings,
                               **common)
     np.testing.assert_allclose(restored["p2"], whole["p2"][HALF:], rtol=1e-9)
     np.testing.assert_allclose(restored["X"], whole["X"][HALF:], rtol=1e-9)

@@ -55,7 +55,7 @@ def check_cvode_agrees_with_co_simulation_and_the_reference(fmu, case):
     rel, f, w0 = case
     sv = {"w0": w0, "f_w": f, "relative_opening": rel}
     me = ref.analyse(simulate_me(fmu, sv, "CVode"), f)
-    cs = ref.analyse(as_result(simulate(fmu, start_values=sv, relative_tolerance=ME_RTOL)), f)
+    cs = ref.analyse(as_result(simulate(fmu, start_values=sv, relative_tolerance=ME_RTOL, lumped=True)), f)
     reference = ref.reference_case(f, w0, relative=rel)
     rows = {q: (me[q], cs[q], reference[q]) for q in QUANTITIES}
     print(f"\n{_case_id(case)}: (ME CVode, CS, reference) " + ", ".join(
@@ -72,7 +72,7 @@ def check_euler_converges_to_co_simulation_at_first_order(fmu):
     sv = {"w0": 0.58e-3, "f_w": 60.0}
     stop, grid = 0.02, 1e-4
     cs = as_result(simulate(fmu, start_values=sv, stop_time=stop, output_interval=grid,
-                            relative_tolerance=ME_RTOL, output=["p1", "p2", "X"]))
+                            relative_tolerance=ME_RTOL, output=["p1", "p2", "X"], lumped=True))
     errors = []
     for h in (1e-5, 5e-6):
         me = simulate_me(fmu, sv, "Euler", stop_time=stop, output_interval=h, step_size=h)

@@ -51,6 +51,7 @@ def test_the_kinematic_ripple_drives_p1_as_the_linear_model_says(fmu, kind, z, n
         start_values={"pump_kind": kind, "z": z, "n_p": n_p, "ripple_delta": DELTA},
         relative_tolerance=1e-10,
         output=["p1"],
+        lumped=True,
     )
     t = res["time"]
     p = dict(ref.TABLE2)
@@ -73,7 +74,8 @@ def test_the_comparison_can_fail(fmu):
     # for the vane pump does not fit it.
     require_fmu()
     _, delta, harmonics = pump_harmonics(1, 10)
-    res = simulate(fmu, start_values={"n_p": 1452.0, "ripple_delta": DELTA}, output=["p1"])
+    res = simulate(fmu, start_values={"n_p": 1452.0, "ripple_delta": DELTA}, output=["p1"],
+                   lumped=True)
     got, _ = ref.phasor_and_mean(res["time"], res["p1"], 242.0)
     p = dict(ref.TABLE2)
     p.update(lr.LINE_DEFAULTS)

@@ -25,10 +25,31 @@ pub fn lib3() -> &'static Library3 {
     })
 }
 
-/// A fresh FMI 3.0 Co-Simulation instance with logging off.
+/// A fresh FMI 3.0 Co-Simulation instance with logging off, with the suites' line when
+/// they run with one ([`crate::variant`]), as [`crate::slave`] for FMI 2.0.
 pub fn cs3(name: &str) -> Instance3<'static> {
+    let s = lumped_cs3(name);
+    apply_line3(&s);
+    s
+}
+
+/// A fresh FMI 3.0 Co-Simulation instance with logging off, of the lumped model whatever
+/// the variant.
+pub fn lumped_cs3(name: &str) -> Instance3<'static> {
     Instance3::co_simulation(lib3(), name, guid(), false)
         .unwrap_or_else(|m| panic!("fmi3InstantiateCoSimulation(\"{name}\") failed: {m:?}"))
+}
+
+/// Put the suites' line into `s` (in Instantiated, or after fmi3Reset); nothing for the
+/// lumped model.
+#[track_caller]
+pub fn apply_line3(s: &Instance3) {
+    if let Some((length, friction)) = crate::line_settings() {
+        let st = s.set_float64(&[vr("L_line")], &[length]);
+        ok3(s, st, "fmi3SetFloat64 L_line");
+        let st = s.set_int32(&[vr("line_friction")], &[friction]);
+        ok3(s, st, "fmi3SetInt32 line_friction");
+    }
 }
 
 /// A fresh FMI 3.0 Model Exchange instance with logging off.

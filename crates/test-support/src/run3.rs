@@ -279,7 +279,38 @@ impl Interpreter3<'_> {
             line: Some(false),
             states: Vec::new(),
         });
+        self.take_line(slot);
         Some(fmi3OK)
+    }
+
+    /// Put the suites' line ([`crate::variant`]) into the Co-Simulation instance of `slot`,
+    /// in Instantiated (after instantiation or fmi3Reset); Model Exchange stays lumped, as
+    /// in the FMI 2.0 interpreter.
+    fn take_line(&mut self, slot: usize) {
+        let Some((length, friction)) = crate::line_settings() else {
+            return;
+        };
+        let f = self.fns;
+        let Some(live) = self.slots[slot].as_mut() else {
+            return;
+        };
+        if live.me {
+            return;
+        }
+        live.line = Some(true);
+        let (l, fr) = (crate::vr("L_line"), crate::vr("line_friction"));
+        // SAFETY: live.c is a live instance; one value reference and one value each.
+        let st = unsafe {
+            [
+                (f.fmi3SetFloat64)(live.c, &l, 1, &length, 1),
+                (f.fmi3SetInt32)(live.c, &fr, 1, &friction, 1),
+            ]
+        };
+        let m = live.new_messages();
+        let quiet = m.iter().all(|m| m.category == "logCalls");
+        self.check(st == [fmi3OK; 2] && quiet, || {
+            format!("setting the suites' line returned {st:?}, logging {m:?}")
+        });
     }
 
     /// The calls a [`Op3::Proceed`] stands for in the current state of the instance.
@@ -449,6 +480,9 @@ impl Interpreter3<'_> {
             self.check_unchanged(slot, function, values_before);
         }
         self.after(slot, op, status);
+        if matches!(op, Op3::Reset) && status == fmi3OK {
+            self.take_line(slot);
+        }
         Some(status)
     }
 

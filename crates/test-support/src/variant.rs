@@ -4,9 +4,10 @@
 //! 8). `tests/run.sh` runs the suites both ways, so that every Co-Simulation test also runs
 //! with a line on (issue 10 section 3) from the same code.
 //!
-//! [`slave`](crate::slave) and the random sequences' Co-Simulation instances take the line
-//! right after `fmi2Instantiate` (and again after `fmi2Reset`, which restores the start
-//! values). Model Exchange refuses a line (section 8.6), so its instances stay lumped; so do
+//! [`slave`](crate::slave), [`cs3`](crate::cs3) and the random sequences' Co-Simulation
+//! instances (FMI 2.0 and 3.0) take the line right after instantiation (and again after a
+//! reset, which restores the start values). tests/python/variant.py reads the same variable
+//! for the Python tests marked `line`. Model Exchange refuses a line (section 8.6), so its instances stay lumped; so do
 //! the tests that compare with fixed references of the lumped model, through
 //! [`lumped_slave`](crate::lumped_slave), each saying why.
 
