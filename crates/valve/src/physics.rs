@@ -569,11 +569,12 @@ impl Valve {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// Table 2 (docs/model.md section 4.1), written out independently of the variable table.
-    fn table2() -> Params {
+    /// Table 2 (docs/model.md section 4.1), written out independently of the variable table
+    /// (whose start values `variables::tests` checks against it).
+    pub(crate) fn table2() -> Params {
         Params {
             m: 0.0344,
             d_t: 0.0125,

@@ -620,40 +620,7 @@ mod tests {
     #[test]
     fn defaults_are_table_2_and_the_interface_contract() {
         let s = defaults();
-        let expected = Params {
-            m: 0.0344,
-            d_t: 0.0125,
-            l: 0.013,
-            s_s: 2e-3,
-            x_m: 3.2e-3,
-            x_p: 8e-4,
-            h: 10e-6,
-            mu: 0.27,
-            rho: 890.0,
-            zeta: 1.7,
-            c: 4884.0,
-            a_p1: 2.5e-11,
-            c_k1: 1.55e-12,
-            c_k2: 1.55e-12,
-            alpha: 0.0,
-            F_M: 15.0,
-            C_q1: 0.6,
-            A_a: 1.5e-6,
-            C_v: 0.75,
-            p_reg: 100.0,
-            relative_opening: false,
-            X_stop_min: -4e-3,
-            X_stop_max: 4e-3,
-            k_stop: 1e8,
-            beta_stop: 10.0,
-            p_gas: -0.7e5,
-            air_fraction: 0.09,
-            B_oil: 1.5e9,
-            L_line: 0.0,
-            d_line: 0.01,
-            B_line: 1.5e9,
-            line_friction: Friction::Lossless,
-        };
+        let expected = crate::physics::tests::table2();
         assert_eq!(s.params, expected);
         assert_eq!(
             s.inputs,
