@@ -225,7 +225,7 @@ fn the_serialized_layout_is_the_documented_one() {
     let sum_at = PAYLOAD_AT + n;
     assert_eq!(bytes.len(), sum_at + 8);
     assert_eq!(&bytes[..8], b"VVSTATE\0", "magic");
-    assert_eq!(bytes[8..12], 4u32.to_le_bytes(), "format version");
+    assert_eq!(bytes[8..12], 5u32.to_le_bytes(), "format version");
     assert_eq!(
         bytes[12..16],
         (GUID_LEN as u32).to_le_bytes(),
