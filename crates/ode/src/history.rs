@@ -233,17 +233,16 @@ impl History {
     #[inline]
     fn search(&self, s: f64) -> Locus {
         debug_assert!(self.len > 0, "locate in an empty history");
-        let newest = self.len - 1;
         if s < self.times[self.first] {
             return Locus::at_slot(self.first, 0.0, false);
         }
-        let lo = self.last_at_or_before(s, newest);
-        self.hint.0.set(self.slot(lo));
-        let s0 = self.slot(lo);
-        if lo == newest {
-            return Locus::at_slot(s0, s - self.times[s0], true);
-        }
-        let s1 = self.slot(lo + 1);
+        let Some(s0) = self.last_at_or_before(s) else {
+            let newest = self.slot(self.len - 1);
+            self.hint.0.set(newest);
+            return Locus::at_slot(newest, s - self.times[newest], true);
+        };
+        self.hint.0.set(s0);
+        let s1 = self.next_slot(s0);
         let g = self.times[s1] - self.times[s0];
         let x = (s - self.times[s0]) / g;
         let x2 = x * x;
@@ -264,33 +263,31 @@ impl History {
         }
     }
 
-    /// The index (oldest 0) of the last record at or before `s` (the right limit of a jump
-    /// at `s`), given `times[first] <= s`: a few steps from the last one found, else by
-    /// bisection.
+    /// The slot of the last record at or before `s` (the right limit of a jump at `s`),
+    /// given `times[first] <= s`, when a record follows it (`None`: the newest is at or
+    /// before `s`). Reads advance by about one record per step: the interval of the last
+    /// one found is tried first, then the one after it, else bisection.
     #[inline]
-    fn last_at_or_before(&self, s: f64, newest: usize) -> usize {
+    fn last_at_or_before(&self, s: f64) -> Option<usize> {
+        let newest = self.len - 1;
         if s >= self.times[self.slot(newest)] {
-            return newest;
+            return None;
         }
+        // The hint's index: a record of the history (not past the newest) with one after it.
         let hint = self.hint.0.get();
-        let mut k = if hint >= self.first {
+        let k = if hint >= self.first {
             hint - self.first
         } else {
             hint + self.capacity - self.first
         };
-        if k <= newest {
-            // At `newest` the first branch applies (s is before it), so k + 1 <= newest.
-            for _ in 0..4 {
-                if self.times[self.slot(k)] > s {
-                    if k == 0 {
-                        break;
-                    }
-                    k -= 1;
-                } else if self.times[self.slot(k + 1)] <= s {
-                    k += 1;
-                } else {
-                    return k;
-                }
+        if k < newest && self.times[hint] <= s {
+            let next = self.next_slot(hint);
+            if s < self.times[next] {
+                return Some(hint);
+            }
+            // The newest is after s (above), so a record after `next` exists.
+            if k + 1 < newest && s < self.times[self.next_slot(next)] {
+                return Some(next);
             }
         }
         let (mut lo, mut hi) = (0, newest);
@@ -302,7 +299,7 @@ impl History {
                 hi = mid;
             }
         }
-        lo
+        Some(self.slot(lo))
     }
 
     /// Channel `c` at the time of `locus`: value and derivative.
@@ -431,6 +428,16 @@ impl History {
             }
         }
         Ok(())
+    }
+
+    /// The slot after `slot` in ring order.
+    #[inline]
+    fn next_slot(&self, slot: usize) -> usize {
+        if slot + 1 == self.capacity {
+            0
+        } else {
+            slot + 1
+        }
     }
 
     #[inline]
