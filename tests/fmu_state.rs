@@ -225,7 +225,7 @@ fn the_serialized_layout_is_the_documented_one() {
     let sum_at = PAYLOAD_AT + n;
     assert_eq!(bytes.len(), sum_at + 8);
     assert_eq!(&bytes[..8], b"VVSTATE\0", "magic");
-    assert_eq!(bytes[8..12], 4u32.to_le_bytes(), "format version");
+    assert_eq!(bytes[8..12], 5u32.to_le_bytes(), "format version");
     assert_eq!(
         bytes[12..16],
         (GUID_LEN as u32).to_le_bytes(),
@@ -334,14 +334,14 @@ fn wrong_versions_guids_and_foreign_bytes_are_named() {
     let s = slave("foreign");
     init(&s);
 
-    // Version 3 (before the line's node states held their weighted sums) and a future
-    // version 5.
+    // Version 4 (before the line's memory factors were laid out by sum) and a future
+    // version 6.
     for (version, message) in [
         (
-            3u32,
-            "has format version 3; this FMU reads format version 4",
+            4u32,
+            "has format version 4; this FMU reads format version 5",
         ),
-        (5, "has format version 5; this FMU reads format version 4"),
+        (6, "has format version 6; this FMU reads format version 5"),
     ] {
         let mut other = bytes.clone();
         other[8..12].copy_from_slice(&version.to_le_bytes());

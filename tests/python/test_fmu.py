@@ -666,9 +666,9 @@ def test_fmu_state_get_set_and_serialize_are_bit_identical(fmu, capsys):
     assert _bits(np.vstack([first, ahead])) == _bits(uninterrupted)
     assert _bits(again) == _bits(ahead), "set back at 0.5 s, the run to 1 s differs"
 
-    # the documented frame (crates/fmi/src/codec.rs): magic, format version 4, the GUID,
+    # the documented frame (crates/fmi/src/codec.rs): magic, format version 5, the GUID,
     # the payload's length, the payload, its checksum
-    assert data[:8] == b"VVSTATE\0" and data[8:12] == (4).to_bytes(4, "little")
+    assert data[:8] == b"VVSTATE\0" and data[8:12] == (5).to_bytes(4, "little")
     assert data[16:16 + len(md.guid)] == md.guid.encode("ascii")
     n = int.from_bytes(data[16 + len(md.guid):24 + len(md.guid)], "little")
     assert len(data) == 24 + len(md.guid) + n + 8

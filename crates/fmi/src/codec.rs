@@ -5,7 +5,7 @@
 //! ```text
 //! offset     bytes  field
 //!      0         8  magic "VVSTATE\0"
-//!      8         4  format version (u32, little-endian): 4 (1 and 2 were fixed layouts)
+//!      8         4  format version (u32, little-endian): 5 (1 and 2 were fixed layouts)
 //!     12         4  g (u32)
 //!     16         g  the GUID of the FMU that wrote it, ASCII (38 bytes)
 //!   16+g         8  n (u64)
@@ -21,7 +21,7 @@
 use serde::{de::DeserializeOwned, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"VVSTATE\0";
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Magic, version and GUID length: what must be there to know the rest of the layout.
 const FIXED_HEAD: usize = 16;
 

@@ -32,14 +32,15 @@ pub const RECORD_GAP: f64 = 5e-6;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct StepFactors {
     dt: f64,
-    e: [f64; MEMORY_TERMS],
-    P: [f64; MEMORY_TERMS],
-    dG0: [f64; MEMORY_TERMS],
-    dG1: [f64; MEMORY_TERMS],
-    /// `(m_i e_i, m_i a_i e_i)`: the old point's terms enter the node equations through
-    /// `sum m_i y_i1` and `sum m_i a_i y_i1`, so these weigh its states there (in pairs,
-    /// so that both sums take one multiplication of two lanes per term).
-    me: [[f64; 2]; MEMORY_TERMS],
+    e: Terms,
+    P: Terms,
+    dG0: Terms,
+    dG1: Terms,
+    /// `m_i e_i` and `m_i a_i e_i`: the old point's terms enter the node equations through
+    /// `sum m_i y_i1` and `sum m_i a_i y_i1`, so these weigh its states there (apart, so
+    /// that two neighbouring terms take one multiplication of two lanes for each sum).
+    me: Terms,
+    mae: Terms,
     /// `sum m_i P_i`, `sum m_i a_i P_i`, `sum m_i dG1_i`, `sum m_i a_i dG1_i`, and the
     /// same of `dG0`.
     m_P: f64,
@@ -56,15 +57,23 @@ struct StepFactors {
     inverses: [NodeInverse; 3],
 }
 
+/// One factor per memory term, aligned to 16 bytes so that the SSE2 code of the loops over
+/// the terms takes two neighbouring ones as one operand straight from memory (a newtype:
+/// serialized as the array).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[repr(align(16))]
+struct Terms([f64; MEMORY_TERMS]);
+
 impl StepFactors {
     fn none() -> Self {
         StepFactors {
             dt: f64::NAN,
-            e: [1.0; MEMORY_TERMS],
-            P: [1.0; MEMORY_TERMS],
-            dG0: [0.0; MEMORY_TERMS],
-            dG1: [0.0; MEMORY_TERMS],
-            me: [[0.0; 2]; MEMORY_TERMS],
+            e: Terms([1.0; MEMORY_TERMS]),
+            P: Terms([1.0; MEMORY_TERMS]),
+            dG0: Terms([0.0; MEMORY_TERMS]),
+            dG1: Terms([0.0; MEMORY_TERMS]),
+            me: Terms([0.0; MEMORY_TERMS]),
+            mae: Terms([0.0; MEMORY_TERMS]),
             m_P: 0.0,
             m_aP: 0.0,
             m_dG1: 0.0,
@@ -394,7 +403,7 @@ impl LineWaves {
             [node[2], node[3]]
         } else {
             let y: &[f64; MEMORY_TERMS] = node[TERMS..].try_into().expect("MEMORY_TERMS");
-            weighted_sums(&f.me, y)
+            weighted_sums(f, y)
         };
         let known = me - f.m_P * Q0 + f.m_dG0 * Q0_dot;
         let known_a = mae - f.m_aP * Q0 + f.m_a_dG0 * Q0_dot;
@@ -549,26 +558,36 @@ fn node_kinds(line: &Line, m: &Memory, f: &mut StepFactors) {
     }
 }
 
-/// `[sum u_i y_i, sum v_i y_i]` for `w_i = (u_i, v_i)`, in four partial sums each so that
-/// the terms need not wait for each other's additions.
+/// `[sum m_i e_i y_i, sum m_i a_i e_i y_i]` with the factors `f` (out of line: a record
+/// step that keeps the factors has the sums already).
 #[inline(never)]
-fn weighted_sums(w: &[[f64; 2]; MEMORY_TERMS], y: &[f64; MEMORY_TERMS]) -> [f64; 2] {
-    let mut acc = [[0.0; 2]; LANES];
-    for c in 0..MEMORY_TERMS / LANES {
-        for (l, acc) in acc.iter_mut().enumerate() {
-            let i = c * LANES + l;
-            acc[0] += w[i][0] * y[i];
-            acc[1] += w[i][1] * y[i];
-        }
-    }
-    lane_sums(&acc)
+fn weighted_sums(f: &StepFactors, y: &[f64; MEMORY_TERMS]) -> [f64; 2] {
+    lane_sums(&weighted_lanes(f, y))
 }
 
-/// The partial sums of [`weighted_sums`] added up.
+/// The sums of [`weighted_sums`] in four partial sums each, lane `l` adding the terms `i
+/// = l mod 4`, so that the terms need not wait for each other's additions. Not inlined,
+/// and added up by the caller: so the vectorizer sees only the lanes (two neighbouring
+/// terms per SSE2 operation); with their addition in sight it paired the two sums of each
+/// term instead, at a shuffle per term.
+#[inline(never)]
+fn weighted_lanes(f: &StepFactors, y: &[f64; MEMORY_TERMS]) -> [[f64; LANES]; 2] {
+    let mut acc = [[0.0; LANES]; 2];
+    for c in 0..MEMORY_TERMS / LANES {
+        for l in 0..LANES {
+            let i = c * LANES + l;
+            acc[0][l] += f.me.0[i] * y[i];
+            acc[1][l] += f.mae.0[i] * y[i];
+        }
+    }
+    acc
+}
+
+/// The partial sums of [`weighted_lanes`] added up.
 #[inline(always)]
-fn lane_sums(acc: &[[f64; 2]; LANES]) -> [f64; 2] {
-    let sum = |k: usize| (acc[0][k] + acc[1][k]) + (acc[2][k] + acc[3][k]);
-    [sum(0), sum(1)]
+fn lane_sums(acc: &[[f64; LANES]; 2]) -> [f64; 2] {
+    let sum = |a: &[f64; LANES]| (a[0] + a[1]) + (a[2] + a[3]);
+    [sum(&acc[0]), sum(&acc[1])]
 }
 
 /// A node's states after a record step, into `new`: the flow `Q` and its rate `Q_dot` at
@@ -581,15 +600,15 @@ fn advance_memory(f: &StepFactors, old: &[f64], new: &mut [f64], Q: f64, Q_dot: 
     let y0: &[f64; MEMORY_TERMS] = old[TERMS..].try_into().expect("MEMORY_TERMS per node");
     let (sums, y1) = new[2..].split_at_mut(2);
     let y1: &mut [f64; MEMORY_TERMS] = y1.try_into().expect("MEMORY_TERMS per node");
-    let [me, mae] = advance_terms(f, y0, y1, dQ, Q0_dot, Q_dot);
+    let [me, mae] = lane_sums(&advance_terms(f, y0, y1, dQ, Q0_dot, Q_dot));
     sums[0] = me;
     sums[1] = mae;
 }
 
 /// The terms over a record step in which the flow changed by `dQ`, from the rate `Q0_dot`
-/// to `Q_dot`, from `y0` into `y1` (see [`StepFactors`]); and [`weighted_sums`] of the new
-/// terms with the same factors, in the same order (so bit for bit), for the next record
-/// step should it keep them: the terms are at hand here.
+/// to `Q_dot`, from `y0` into `y1` (see [`StepFactors`]); and [`weighted_lanes`] of the
+/// new terms with the same factors, in the same order (so bit for bit), for the next record
+/// step should it keep them: the terms are at hand here. Not inlined, as `weighted_lanes`.
 #[inline(never)]
 fn advance_terms(
     f: &StepFactors,
@@ -598,18 +617,18 @@ fn advance_terms(
     dQ: f64,
     Q0_dot: f64,
     Q_dot: f64,
-) -> [f64; 2] {
-    let mut acc = [[0.0; 2]; LANES];
+) -> [[f64; LANES]; 2] {
+    let mut acc = [[0.0; LANES]; 2];
     for c in 0..MEMORY_TERMS / LANES {
-        for (l, acc) in acc.iter_mut().enumerate() {
+        for l in 0..LANES {
             let i = c * LANES + l;
-            let y = f.e[i] * y0[i] + f.P[i] * dQ + f.dG0[i] * Q0_dot + f.dG1[i] * Q_dot;
+            let y = f.e.0[i] * y0[i] + f.P.0[i] * dQ + f.dG0.0[i] * Q0_dot + f.dG1.0[i] * Q_dot;
             y1[i] = y;
-            acc[0] += f.me[i][0] * y;
-            acc[1] += f.me[i][1] * y;
+            acc[0][l] += f.me.0[i] * y;
+            acc[1][l] += f.mae.0[i] * y;
         }
     }
-    lane_sums(&acc)
+    acc
 }
 
 /// The memory factors over a record step of `dt >= 0` (see [`StepFactors`]).
@@ -623,20 +642,21 @@ fn step_factors(
     for i in 0..MEMORY_TERMS {
         let x = rates[i] * dt;
         let [I0, I1, I2] = moments(x);
-        f.e[i] = (-x).exp();
+        f.e.0[i] = (-x).exp();
         // The Hermite basis' derivatives (6u^2 - 6u, 3u^2 - 4u + 1, -6u^2 + 6u, 3u^2 - 2u
         // for Q0, dt Q0', Q1, dt Q1') against exp(-x (1 - u)).
-        f.P[i] = 6.0 * (I1 - I2);
-        f.dG0[i] = dt * (3.0 * I2 - 4.0 * I1 + I0);
-        f.dG1[i] = dt * (3.0 * I2 - 2.0 * I1);
+        f.P.0[i] = 6.0 * (I1 - I2);
+        f.dG0.0[i] = dt * (3.0 * I2 - 4.0 * I1 + I0);
+        f.dG1.0[i] = dt * (3.0 * I2 - 2.0 * I1);
         let (m, a) = (weights[i], rates[i]);
-        f.me[i] = [m * f.e[i], m * a * f.e[i]];
-        f.m_P += m * f.P[i];
-        f.m_aP += m * a * f.P[i];
-        f.m_dG1 += m * f.dG1[i];
-        f.m_a_dG1 += m * a * f.dG1[i];
-        f.m_dG0 += m * f.dG0[i];
-        f.m_a_dG0 += m * a * f.dG0[i];
+        f.me.0[i] = m * f.e.0[i];
+        f.mae.0[i] = m * a * f.e.0[i];
+        f.m_P += m * f.P.0[i];
+        f.m_aP += m * a * f.P.0[i];
+        f.m_dG1 += m * f.dG1.0[i];
+        f.m_a_dG1 += m * a * f.dG1.0[i];
+        f.m_dG0 += m * f.dG0.0[i];
+        f.m_a_dG0 += m * a * f.dG0.0[i];
     }
     if dt == 0.0 {
         jump_rates_without_transient(&mut f);
@@ -719,8 +739,8 @@ mod tests {
         let line = Line::new(&p).unwrap();
         let m = line.memory.unwrap();
         let f = step_factors(&m.rates, &m.weights, 0.0);
-        assert!(f.e.iter().chain(&f.P).all(|&v| v == 1.0));
-        assert!(f.dG0.iter().chain(&f.dG1).all(|&v| v == 0.0));
+        assert!(f.e.0.iter().chain(&f.P.0).all(|&v| v == 1.0));
+        assert!(f.dG0.0.iter().chain(&f.dG1.0).all(|&v| v == 0.0));
     }
 
     #[test]
@@ -735,7 +755,7 @@ mod tests {
         let dt = 0.013;
         let f = step_factors(&rates, &weights, dt);
         for (i, a) in rates.iter().enumerate() {
-            let y = f.P[i] * dt + f.dG0[i] + f.dG1[i];
+            let y = f.P.0[i] * dt + f.dG0.0[i] + f.dG1.0[i];
             let exact = -(-a * dt).exp_m1() / a;
             assert!(
                 (y - exact).abs() <= 1e-14 * exact,
