@@ -46,10 +46,6 @@ pub struct History {
     /// next one starts from there (a cache: not part of the history's value).
     #[serde(skip)]
     hint: Hint,
-    /// The last [`History::locate`]'s time and result, until the next change: the valve
-    /// end's read at a step's end and that step's record locate the same time.
-    #[serde(skip)]
-    memo: Memo,
 }
 
 /// A slot remembered between reads; equal to any other, so that it never makes two
@@ -58,35 +54,6 @@ pub struct History {
 struct Hint(Cell<usize>);
 
 impl PartialEq for Hint {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-/// A located time remembered until the history changes (NaN: none); equal to any other,
-/// as [`Hint`]. The time apart, so that a miss reads only it.
-#[derive(Clone, Debug)]
-struct Memo {
-    at: Cell<f64>,
-    locus: Cell<Locus>,
-}
-
-impl Memo {
-    fn clear(&self) {
-        self.at.set(f64::NAN);
-    }
-}
-
-impl Default for Memo {
-    fn default() -> Self {
-        Memo {
-            at: Cell::new(f64::NAN),
-            locus: Cell::new(Locus::at_slot(0, 0.0, false)),
-        }
-    }
-}
-
-impl PartialEq for Memo {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -141,7 +108,6 @@ impl History {
             mark_pushes: 0,
             marked_saved: false,
             hint: Hint::default(),
-            memo: Memo::default(),
         }
     }
 
@@ -178,7 +144,6 @@ impl History {
     /// Forget everything and start at `t` with `samples` (one per channel): the past
     /// before `t` reads as these values, constant.
     pub fn start(&mut self, t: f64, samples: &[Sample]) {
-        self.memo.clear();
         self.first = 0;
         self.len = 0;
         self.last_jump = f64::NEG_INFINITY;
@@ -220,18 +185,6 @@ impl History {
     /// value, derivative 0); after the newest it goes on along the newest tangent.
     #[inline]
     pub fn locate(&self, s: f64) -> Locus {
-        if self.memo.at.get() == s {
-            return self.memo.locus.get();
-        }
-        let locus = self.search(s);
-        self.memo.at.set(s);
-        self.memo.locus.set(locus);
-        locus
-    }
-
-    /// [`History::locate`] without the memo.
-    #[inline]
-    fn search(&self, s: f64) -> Locus {
         debug_assert!(self.len > 0, "locate in an empty history");
         if s < self.times[self.first] {
             return Locus::at_slot(self.first, 0.0, false);
@@ -373,7 +326,6 @@ impl History {
     /// [`History::oldest_time`] that the history still reaches back far enough. Fails
     /// only when even the mark's newest record was overwritten.
     pub fn rollback(&mut self, mark: &Mark) -> Result<(), String> {
-        self.memo.clear();
         let added = usize::try_from(self.pushes - mark.pushes).unwrap_or(usize::MAX);
         if added >= self.len {
             return Err(format!(
@@ -461,7 +413,6 @@ impl History {
     }
 
     fn write(&mut self, k: usize, t: f64, samples: &[Sample]) {
-        self.memo.clear();
         debug_assert_eq!(samples.len(), self.channels);
         let slot = self.slot(k);
         let n = self.channels * 2;
@@ -575,7 +526,6 @@ mod tests {
         let bisected = |s: f64| {
             let fresh = History {
                 hint: Hint::default(),
-                memo: Memo::default(),
                 ..h.clone()
             };
             fresh.at(s, 0)

@@ -128,8 +128,33 @@ pub struct LineWaves {
     samples: Vec<Sample>,
     #[serde(skip)]
     arriving: Vec<Sample>,
+    /// The time `arriving` was read at, until the history changes: the valve end's read
+    /// at a step's end and that step's record read the same time (see [`ReadTime`]).
+    #[serde(skip)]
+    arriving_at: ReadTime,
     #[serde(skip)]
     marked: Option<Marked>,
+}
+
+/// The time of a read kept beside the history (NaN: none); equal to any other, since it
+/// only saves work and never makes two runs differ.
+#[derive(Clone, Copy, Debug)]
+struct ReadTime(f64);
+
+impl ReadTime {
+    const NONE: ReadTime = ReadTime(f64::NAN);
+}
+
+impl Default for ReadTime {
+    fn default() -> Self {
+        ReadTime::NONE
+    }
+}
+
+impl PartialEq for ReadTime {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// Where the node states of the last mark are: still the current ones, in the spare
@@ -201,6 +226,7 @@ impl LineWaves {
             marked_nodes: MarkedNodes::Current,
             arriving: samples.clone(),
             samples,
+            arriving_at: ReadTime::NONE,
             marked: None,
         }
     }
@@ -209,6 +235,31 @@ impl LineWaves {
     #[inline]
     pub fn incoming(&self, line: &Line, t: f64) -> Sample {
         self.history.at(t - line.delay, 2 * (line.segments - 1))
+    }
+
+    /// [`LineWaves::incoming`] at `t`, the end of the step to come: every wave arriving at
+    /// the nodes then is read with it and kept for the step's record (see `read_arriving`).
+    #[inline]
+    pub fn incoming_at_step_end(&mut self, line: &Line, t: f64) -> Sample {
+        self.read_arriving(line, t);
+        self.arriving[2 * (line.segments - 1)]
+    }
+
+    /// The waves arriving at the nodes at `t` into `arriving`, unless they are there.
+    #[inline]
+    fn read_arriving(&mut self, line: &Line, t: f64) {
+        let s = t - line.delay;
+        if self.arriving_at.0 == s {
+            return;
+        }
+        let n = 2 * line.segments;
+        if self.arriving.len() != n {
+            self.samples = vec![(0.0, 0.0); n];
+            self.arriving = vec![(0.0, 0.0); n];
+        }
+        let locus = self.history.locate(s);
+        self.history.sample_into(&locus, &mut self.arriving);
+        self.arriving_at = ReadTime(s);
     }
 
     /// The recorded waves, read only (channels as in the module documentation): what the
@@ -237,6 +288,7 @@ impl LineWaves {
     /// are worked out afresh.
     pub fn parameters_changed(&mut self) {
         self.factors = StepFactors::none();
+        self.arriving_at = ReadTime::NONE;
     }
 
     /// The time of the newest record.
@@ -251,6 +303,7 @@ impl LineWaves {
         let dt = t - self.time();
         self.solve_at(line, t, dt, Q_p, p1);
         self.history.record(t, &self.samples);
+        self.arriving_at = ReadTime::NONE;
     }
 
     /// The inputs or the parameters changed at the newest record: work the waves out
@@ -265,6 +318,7 @@ impl LineWaves {
         let unchanged = (0..channels).all(|c| self.history.newest(c) == self.samples[c]);
         if !unchanged {
             self.history.record_jump(&self.samples);
+            self.arriving_at = ReadTime::NONE;
         }
     }
 
@@ -272,12 +326,7 @@ impl LineWaves {
     /// `self.samples` (and the memory states and pump figures updated).
     fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample) {
         let n = line.segments;
-        if self.samples.len() != 2 * n {
-            self.samples = vec![(0.0, 0.0); 2 * n];
-            self.arriving = vec![(0.0, 0.0); 2 * n];
-        }
-        let locus = self.history.locate(t - line.delay);
-        self.history.sample_into(&locus, &mut self.arriving);
+        self.read_arriving(line, t);
         match &line.memory {
             None => self.solve_steady(line, Q_p),
             Some(m) => {
@@ -445,6 +494,7 @@ impl LineWaves {
         let Some(m) = self.marked.as_ref() else {
             return Ok(());
         };
+        self.arriving_at = ReadTime::NONE;
         if let Err(e) = self.history.rollback(&m.history) {
             self.lost = true;
             return Err(e);

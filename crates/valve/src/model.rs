@@ -512,6 +512,14 @@ impl LineFeed<'_> {
         let g = self.line.valve_end_conductance();
         (c * g, c_dot * g)
     }
+
+    /// [`LineFeed::inflow_at`] at `t1`, the end of the step to come, whose record reads
+    /// the same waves.
+    #[inline(always)]
+    fn inflow_at_step_end(&self, t1: f64) -> f64 {
+        let (c, _) = self.waves.borrow_mut().incoming_at_step_end(self.line, t1);
+        c * self.line.valve_end_conductance()
+    }
 }
 
 /// The ODE of one communication step: the valve with the importer's inputs held constant
@@ -548,7 +556,7 @@ impl<'a> ValveOde<'a> {
         let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
         let mut valve_inputs_at_t1 = inputs_at_t1;
         if let Some(feed) = &line {
-            valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
+            valve_inputs_at_t1.Q_p = feed.inflow_at_step_end(t1);
         }
         ValveOde {
             valve,
