@@ -477,8 +477,18 @@ impl StepExcitation<'_> {
 
     /// d(Q_p)/dt at time `t` alone: what the line's pump end needs at every record,
     /// without the vibration's sine and cosine.
-    #[inline]
+    #[inline(always)]
     pub fn pump_flow_rate(&self, t: f64, u: &Inputs) -> f64 {
+        match self.shape {
+            // Inline: a line's record takes it at every accepted step.
+            Ripple::Off => self.slopes.Q_p,
+            _ => self.rippled_pump_flow_rate(t, u),
+        }
+    }
+
+    /// [`StepExcitation::pump_flow_rate`] with the ripple on.
+    #[inline(never)]
+    fn rippled_pump_flow_rate(&self, t: f64, u: &Inputs) -> f64 {
         // The ripple multiplies the (ramped) pump flow.
         let q = || u.Q_p + self.slopes.Q_p * (t - self.t0);
         let omega = self.ripple.omega;
