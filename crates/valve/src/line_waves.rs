@@ -681,7 +681,9 @@ fn advance_terms(
     acc
 }
 
-/// The memory factors over a record step of `dt >= 0` (see [`StepFactors`]).
+/// The memory factors over a record step of `dt >= 0` (see [`StepFactors`]). Out of line:
+/// most record steps keep the last ones, and the node solutions stay small.
+#[inline(never)]
 fn step_factors(
     rates: &[f64; MEMORY_TERMS],
     weights: &[f64; MEMORY_TERMS],
