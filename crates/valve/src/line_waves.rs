@@ -622,15 +622,15 @@ fn weighted_sums(f: &StepFactors, y: &[f64; MEMORY_TERMS]) -> [f64; 2] {
 /// term instead, at a shuffle per term.
 #[inline(never)]
 fn weighted_lanes(f: &StepFactors, y: &[f64; MEMORY_TERMS]) -> [[f64; LANES]; 2] {
-    let mut acc = [[0.0; LANES]; 2];
+    let (mut u, mut v) = ([0.0; LANES], [0.0; LANES]);
     for c in 0..MEMORY_TERMS / LANES {
-        for l in 0..LANES {
+        for (l, (u, v)) in u.iter_mut().zip(&mut v).enumerate() {
             let i = c * LANES + l;
-            acc[0][l] += f.me.0[i] * y[i];
-            acc[1][l] += f.mae.0[i] * y[i];
+            *u += f.me.0[i] * y[i];
+            *v += f.mae.0[i] * y[i];
         }
     }
-    acc
+    [u, v]
 }
 
 /// The partial sums of [`weighted_lanes`] added up.
@@ -668,17 +668,17 @@ fn advance_terms(
     Q0_dot: f64,
     Q_dot: f64,
 ) -> [[f64; LANES]; 2] {
-    let mut acc = [[0.0; LANES]; 2];
+    let (mut u, mut v) = ([0.0; LANES], [0.0; LANES]);
     for c in 0..MEMORY_TERMS / LANES {
-        for l in 0..LANES {
+        for (l, (u, v)) in u.iter_mut().zip(&mut v).enumerate() {
             let i = c * LANES + l;
             let y = f.e.0[i] * y0[i] + f.P.0[i] * dQ + f.dG0.0[i] * Q0_dot + f.dG1.0[i] * Q_dot;
             y1[i] = y;
-            acc[0][l] += f.me.0[i] * y;
-            acc[1][l] += f.mae.0[i] * y;
+            *u += f.me.0[i] * y;
+            *v += f.mae.0[i] * y;
         }
     }
-    acc
+    [u, v]
 }
 
 /// The memory factors over a record step of `dt >= 0` (see [`StepFactors`]). Out of line:
