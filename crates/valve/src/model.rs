@@ -477,8 +477,18 @@ impl StepExcitation<'_> {
 
     /// d(Q_p)/dt at time `t` alone: what the line's pump end needs at every record,
     /// without the vibration's sine and cosine.
-    #[inline]
+    #[inline(always)]
     pub fn pump_flow_rate(&self, t: f64, u: &Inputs) -> f64 {
+        match self.shape {
+            // Inline: a line's record takes it at every accepted step.
+            Ripple::Off => self.slopes.Q_p,
+            _ => self.rippled_pump_flow_rate(t, u),
+        }
+    }
+
+    /// [`StepExcitation::pump_flow_rate`] with the ripple on.
+    #[inline(never)]
+    fn rippled_pump_flow_rate(&self, t: f64, u: &Inputs) -> f64 {
         // The ripple multiplies the (ramped) pump flow.
         let q = || u.Q_p + self.slopes.Q_p * (t - self.t0);
         let omega = self.ripple.omega;
@@ -511,6 +521,14 @@ impl LineFeed<'_> {
         let (c, c_dot) = self.waves.borrow().incoming(self.line, t);
         let g = self.line.valve_end_conductance();
         (c * g, c_dot * g)
+    }
+
+    /// [`LineFeed::inflow_at`] at `t1`, the end of the step to come, whose record reads
+    /// the same waves.
+    #[inline(always)]
+    fn inflow_at_step_end(&self, t1: f64) -> f64 {
+        let (c, _) = self.waves.borrow_mut().incoming_at_step_end(self.line, t1);
+        c * self.line.valve_end_conductance()
     }
 }
 
@@ -548,7 +566,7 @@ impl<'a> ValveOde<'a> {
         let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
         let mut valve_inputs_at_t1 = inputs_at_t1;
         if let Some(feed) = &line {
-            valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
+            valve_inputs_at_t1.Q_p = feed.inflow_at_step_end(t1);
         }
         ValveOde {
             valve,
