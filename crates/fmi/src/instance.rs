@@ -429,7 +429,8 @@ impl<M: Model> Session<M> {
 
     /// Advance from `t` to `t + h`, landing exactly on `t + h`.
     pub fn do_step(&mut self, log: &Logger, t: f64, h: f64) -> Outcome {
-        if !(h > 0.0 && h.is_finite()) {
+        // `h < inf` rather than `is_finite`: a NaN fails `h > 0`, and two compares are cheaper.
+        if !(h > 0.0 && h < f64::INFINITY) {
             return Err(log.fail(
                 Status::Error,
                 &format!("communicationStepSize = {h}: must be > 0 and finite"),

@@ -194,7 +194,8 @@ impl StepControl {
     /// Whether there is no usable proposal (a fresh start needs HINIT).
     #[inline]
     pub(crate) fn is_fresh(&self) -> bool {
-        !(self.h > 0.0 && self.h.is_finite())
+        // Not `is_finite`: a NaN fails the first test, and this compiles to two compares.
+        !(self.h > 0.0 && self.h < f64::INFINITY)
     }
 
     /// The landing rule: the next step from `t` is the proposal, or, when what remains

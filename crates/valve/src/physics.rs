@@ -213,6 +213,11 @@ pub struct Valve {
     inv_c_k2: f64,
     /// `B_oil air_fraction / p_gas_abs`: the scale of the released air's capacitance.
     gas_scale: f64,
+    /// `4 (1/2) s_s` of [`Valve::orifice_area`] and `C_q1 A_a sqrt(2/rho)` of
+    /// [`Valve::throttle_flow`]: the leading constant factors of their products, worked out
+    /// in the order the products take them, so the same bits with fewer multiplications.
+    notch_factor: f64,
+    throttle_factor: f64,
     /// The absolute gas-release pressure.
     p_gas_abs: f64,
 }
@@ -231,6 +236,8 @@ impl Valve {
             inv_c_k2: 1.0 / params.c_k2,
             gas_scale: params.B_oil * params.air_fraction / (params.p_gas + P_ATM),
             p_gas_abs: params.p_gas + P_ATM,
+            notch_factor: 4.0 * 0.5 * params.s_s,
+            throttle_factor: params.C_q1 * params.A_a * (2.0 / params.rho).sqrt(),
         }
     }
 
@@ -308,7 +315,7 @@ impl Valve {
     /// `A_x = 4 * (1/2) * s_s * o^2 / x_m`: four triangular notches (seed eq. 4, reading 1).
     #[inline]
     pub fn orifice_area(&self, o: f64) -> f64 {
-        4.0 * 0.5 * self.params.s_s * o * o * self.inv_x_m
+        self.notch_factor * o * o * self.inv_x_m
     }
 
     /// `F_d = (0.72 / sqrt(zeta)) * A_x * (p1 - p2)` (seed eq. 4).
@@ -326,8 +333,7 @@ impl Valve {
     /// `Q_t = C_q1 * A_a * sqrt(2 * p2 / rho)`, regularised (seed eq. 6).
     #[inline]
     pub fn throttle_flow(&self, p2: f64) -> f64 {
-        let p = &self.params;
-        p.C_q1 * p.A_a * self.sqrt_2_over_rho * reg_root(p2, p.p_reg)
+        self.throttle_factor * reg_root(p2, self.params.p_reg)
     }
 
     /// The algebraic quantities at state `y` and body displacement `w`.

@@ -745,10 +745,12 @@ impl Simulation {
     /// The first time a pressure leaves [`PLAUSIBLE_PRESSURE`], the warning to give.
     fn implausible(&mut self) -> Option<String> {
         let (lo, hi) = PLAUSIBLE_PRESSURE;
-        if self.implausible_reported {
+        let (p1, p2) = (self.y[physics::P1], self.y[physics::P2]);
+        // Both inside (what every step finds) is two tests of each, without the search.
+        if self.implausible_reported || (lo <= p1 && p1 <= hi && lo <= p2 && p2 <= hi) {
             return None;
         }
-        let (name, p) = [("p1", self.y[physics::P1]), ("p2", self.y[physics::P2])]
+        let (name, p) = [("p1", p1), ("p2", p2)]
             .into_iter()
             .find(|(_, p)| !(lo..=hi).contains(p))?;
         self.implausible_reported = true;
