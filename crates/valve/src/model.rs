@@ -211,11 +211,19 @@ impl Excitation {
     /// The phases at `t1`: those at `t0`, `p`, turned by the series, or worked out afresh
     /// when `p` are not this excitation's at `t0`, are due to be, or the turn exceeds
     /// 0.1 rad.
+    #[inline]
     pub fn phases_after(&self, p: &Phases, t0: f64, t1: f64) -> Phases {
         if self.is_off() {
-            // Nothing to turn: the phases of no excitation at t1.
+            // Nothing to turn: the phases of no excitation at t1 (inline, for a master
+            // that sets the inputs itself: that path pays a test, not a call).
             return self.phases_at(t1);
         }
+        self.turned_phases(p, t0, t1)
+    }
+
+    /// [`Excitation::phases_after`] with an excitation on.
+    #[inline(never)]
+    fn turned_phases(&self, p: &Phases, t0: f64, t1: f64) -> Phases {
         if self.holds(p, t0)
             && p.turns < PHASE_REFRESH
             && p.vibration.small_turn_to(t1)
@@ -545,14 +553,20 @@ impl<'a> ValveOde<'a> {
         t1: f64,
         line: Option<LineFeed<'a>>,
     ) -> Self {
-        let inputs_at_t1 = excitation.inputs_at(t1, &inputs);
+        // Held inputs are the importer's at every t: no excitation to work out.
+        let held = excitation.holds_inputs() && line.is_none();
+        let inputs_at_t1 = if held {
+            inputs
+        } else {
+            excitation.inputs_at(t1, &inputs)
+        };
         let mut valve_inputs_at_t1 = inputs_at_t1;
         if let Some(feed) = &line {
             valve_inputs_at_t1.Q_p = feed.inflow_at(t1).0;
         }
         ValveOde {
             valve,
-            held: excitation.holds_inputs() && line.is_none(),
+            held,
             excitation,
             inputs,
             t1,

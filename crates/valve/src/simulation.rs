@@ -503,8 +503,10 @@ impl Simulation {
     pub fn set<T: Value>(&mut self, vrs: &[u32], values: &[T], stage: Stage) -> Result<(), String> {
         let initialised = matches!(stage, Stage::Running | Stage::ContinuousTime);
         // With a line, a change of Q_p reaches the line's pump end: the full path.
-        if initialised && self.line.is_none() && vrs.iter().all(|vr| is_input(*vr)) {
-            return self.set_inputs(vrs, values);
+        if initialised && self.line.is_none() {
+            if let Some(done) = self.set_inputs(vrs, values) {
+                return done;
+            }
         }
         let mut s = self.settings;
         for (vr, value) in vrs.iter().zip(values) {
@@ -523,24 +525,38 @@ impl Simulation {
     /// derivative means finite flows: `p2'` is `(Q_v - Q_t) / c2`.) That derivative is
     /// also the first stage of the next step, so the solver restarts from it instead of
     /// evaluating it again (docs/model.md section 7.10). A call that fails changes nothing.
-    fn set_inputs<T: Value>(&mut self, vrs: &[u32], values: &[T]) -> Result<(), String> {
+    /// `None`, with nothing changed, when `vrs` are not all inputs of type `T`: then the
+    /// general path of [`Simulation::set`] takes the call (and finds any error this one
+    /// would have found first, in the same order).
+    fn set_inputs<T: Value>(&mut self, vrs: &[u32], values: &[T]) -> Option<Result<(), String>> {
         let before = self.settings.inputs;
         for (vr, value) in vrs.iter().zip(values) {
-            let checked = lookup(*vr, T::TYPE).and_then(|v| value.check(*vr, v).map(|()| v));
-            match checked {
-                // Straight into the inputs, as `set_input_derivatives` writes the slopes:
-                // what the table's setter of an input does, without its indirect call.
-                Ok(Variable {
-                    role: Role::Input(id),
-                    ..
-                }) => value.set_input(*id, &mut self.settings.inputs),
-                Ok(v) => value.set(&v.access, &mut self.settings),
-                Err(why) => {
+            let (v, id) = match lookup(*vr, T::TYPE) {
+                Ok(
+                    v @ Variable {
+                        role: Role::Input(id),
+                        ..
+                    },
+                ) => (v, *id),
+                _ => {
                     self.settings.inputs = before;
-                    return Err(why);
+                    return None;
                 }
+            };
+            if let Err(why) = value.check(*vr, v) {
+                self.settings.inputs = before;
+                return Some(Err(why));
             }
+            // Straight into the inputs, as `set_input_derivatives` writes the slopes: what
+            // the table's setter of an input does, without its indirect call.
+            value.set_input(id, &mut self.settings.inputs);
         }
+        Some(self.inputs_changed(vrs, before))
+    }
+
+    /// The inputs moved from `before` (`vrs` were set): the solver's restart at the new
+    /// inputs, or, when they leave the model non-finite, `before` back and the refusal.
+    fn inputs_changed(&mut self, vrs: &[u32], before: Inputs) -> Result<(), String> {
         if self.settings.inputs == before {
             return Ok(());
         }
@@ -1257,12 +1273,6 @@ fn settable(vr: u32, v: &Variable, stage: Stage) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-/// Whether `vr` is an input.
-#[inline]
-fn is_input(vr: u32) -> bool {
-    variables::by_reference(vr).is_some_and(|v| matches!(v.role, Role::Input(_)))
 }
 
 /// Why the derivative `dy` at `y` was refused: its component `i` is not finite (out of
