@@ -531,7 +531,9 @@ impl LineFeed<'_> {
 /// into `c_k1` (docs/model.md section 8.2) and the equations stay those of seed eq. 6.
 pub struct ValveOde<'a> {
     valve: &'a Valve,
-    excitation: StepExcitation<'a>,
+    // Borrowed: a copy per step was some thirty moves of the inputs path (docs/model.md
+    // section 7.10).
+    excitation: &'a StepExcitation<'a>,
     inputs: Inputs,
     /// The end of the step, and the inputs the valve sees there: the last stages of a
     /// Runge-Kutta step and both evaluations of an Adams step lie at `t1`.
@@ -548,7 +550,7 @@ impl<'a> ValveOde<'a> {
     /// The step ending at `t1`, with the excitation over it and the importer's `inputs`.
     pub fn new(
         valve: &'a Valve,
-        excitation: StepExcitation<'a>,
+        excitation: &'a StepExcitation<'a>,
         inputs: Inputs,
         t1: f64,
         line: Option<LineFeed<'a>>,

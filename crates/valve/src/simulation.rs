@@ -556,6 +556,7 @@ impl Simulation {
 
     /// The inputs moved from `before` (`vrs` were set): the solver's restart at the new
     /// inputs, or, when they leave the model non-finite, `before` back and the refusal.
+    #[inline(always)]
     fn inputs_changed(&mut self, vrs: &[u32], before: Inputs) -> Result<(), String> {
         if self.settings.inputs == before {
             return Ok(());
@@ -722,7 +723,7 @@ impl Simulation {
             .excitation
             .over_step(t, phases)
             .with_input_slopes(slopes);
-        let ode = ValveOde::new(valve, excitation, self.settings.inputs, t_end, feed);
+        let ode = ValveOde::new(valve, &excitation, self.settings.inputs, t_end, feed);
         let mut y = self.y;
         let before = self.integrator.stats();
         let result = self.integrator.advance(&ode, t, &mut y, t_end);
