@@ -7,7 +7,7 @@
 //! measures that library too, interleaved with this build's, and prints the ratios (a
 //! baseline from before Model Exchange is measured in Co-Simulation only). Times are the
 //! thread's CPU time, so that other processes on a busy machine count less.
-//! `VV_BENCH_ONLY=line` runs the line rows alone.
+//! `VV_BENCH_ONLY=line` runs the line rows alone, `VV_BENCH_ONLY=inputs` the inputs rows.
 //!
 //! Allocations are counted by defining `malloc` and its relatives here: the executable is
 //! linked with --export-dynamic (build.rs), so the FMU's calls bind to these, which count
@@ -280,6 +280,17 @@ fn main() {
     println!("case: Table 2, Table 3 60 Hz (w0 = 0.58 mm), 2 s, communication step 1e-4 s\n");
     println!("built-in: the vibration from w0 and f_w, the importer only calls fmi2DoStep;");
     println!("inputs:   w and w_dot set before and p1, p2, X read after every step (input arrays),\n          the time of those calls included\n");
+    // VV_BENCH_ONLY=inputs: the inputs rows alone (a quicker look at the master's path).
+    let drives: &[(Drive, Option<f64>)] =
+        if std::env::var("VV_BENCH_ONLY").is_ok_and(|v| v == "inputs") {
+            &[(Drive::Inputs, None)]
+        } else {
+            &[
+                (Drive::BuiltIn, None),
+                (Drive::BuiltIn, Some(1e-8)),
+                (Drive::Inputs, None),
+            ]
+        };
     println!(
         "{:>4} {:>9} {:>12} {:>14} {:>12} {:>16} {:>18} {:>12}",
         "lib",
@@ -291,11 +302,7 @@ fn main() {
         "allocations/step",
         "time / [0]"
     );
-    for (drive, tolerance) in [
-        (Drive::BuiltIn, None),
-        (Drive::BuiltIn, Some(1e-8)),
-        (Drive::Inputs, None),
-    ] {
+    for &(drive, tolerance) in drives {
         let mut runs: Vec<Vec<Run>> = libs.iter().map(|_| Vec::new()).collect();
         for _ in 0..15 {
             for (k, (_, lib, guid)) in libs.iter().enumerate() {
@@ -324,6 +331,9 @@ fn main() {
                 ns[k] / ns[0],
             );
         }
+    }
+    if drives.len() == 1 {
+        return;
     }
     line_rows(&libs);
     ripple_rows(&libs);

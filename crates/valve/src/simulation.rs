@@ -529,7 +529,10 @@ impl Simulation {
     /// general path of [`Simulation::set`] takes the call (and finds any error this one
     /// would have found first, in the same order).
     fn set_inputs<T: Value>(&mut self, vrs: &[u32], values: &[T]) -> Option<Result<(), String>> {
-        let before = self.settings.inputs;
+        // Written into a copy, kept in registers, and stored once taken: the steps of the
+        // restart read the new inputs from there, not back from memory right after their
+        // stores (a load that spans two such stores cannot take their values on its way).
+        let mut u = self.settings.inputs;
         for (vr, value) in vrs.iter().zip(values) {
             let (v, id) = match lookup(*vr, T::TYPE) {
                 Ok(
@@ -538,44 +541,40 @@ impl Simulation {
                         ..
                     },
                 ) => (v, *id),
-                _ => {
-                    self.settings.inputs = before;
-                    return None;
-                }
+                _ => return None,
             };
             if let Err(why) = value.check(*vr, v) {
-                self.settings.inputs = before;
                 return Some(Err(why));
             }
             // Straight into the inputs, as `set_input_derivatives` writes the slopes: what
             // the table's setter of an input does, without its indirect call.
-            value.set_input(id, &mut self.settings.inputs);
+            value.set_input(id, &mut u);
         }
-        Some(self.inputs_changed(vrs, before))
+        Some(self.take_inputs(vrs, u))
     }
 
-    /// The inputs moved from `before` (`vrs` were set): the solver's restart at the new
-    /// inputs, or, when they leave the model non-finite, `before` back and the refusal.
+    /// Take the inputs `u` (`vrs` were set), with the solver's restart at them; refused,
+    /// with nothing changed, when they leave the model non-finite.
     #[inline(always)]
-    fn inputs_changed(&mut self, vrs: &[u32], before: Inputs) -> Result<(), String> {
-        if self.settings.inputs == before {
+    fn take_inputs(&mut self, vrs: &[u32], u: Inputs) -> Result<(), String> {
+        if u == self.settings.inputs {
             return Ok(());
         }
-        if let Some(a) = self.acceleration_from_cache(&before) {
+        if let Some(a) = self.acceleration_from_cache(&u) {
             // Only X'' moved, and the rest of the cached derivative is finite.
             if !a.is_finite() {
-                self.settings.inputs = before;
                 return Err(non_finite_after(vrs, self.time));
             }
+            self.settings.inputs = u;
             self.initial_state_stale = true;
             self.integrator.restart_with(physics::V, a);
             return Ok(());
         }
-        let f = self.derivatives_now(&self.inputs_now(self.settings.inputs));
+        let f = self.derivatives_now(&self.inputs_now(u));
         if !f.iter().all(|x| x.is_finite()) {
-            self.settings.inputs = before;
             return Err(non_finite_after(vrs, self.time));
         }
+        self.settings.inputs = u;
         self.initial_state_stale = true;
         if !self.changed_since_step {
             // Otherwise the next step starts afresh anyway.
@@ -584,13 +583,13 @@ impl Simulation {
         Ok(())
     }
 
-    /// `X''` at the current inputs, when only `w` and `w_dot` changed since `before` and
-    /// the solver's cache holds the derivative at the current point with the current
+    /// `X''` at the inputs `now`, when only `w` and `w_dot` differ from the current ones
+    /// and the solver's cache holds the derivative at the current point with the current
     /// parameters: in the paper's form that derivative at the new inputs is the cached
     /// one with `X''` replaced (docs/model.md section 7.10), bit for bit what a whole
     /// evaluation gives. `None` when a whole evaluation is needed.
-    fn acceleration_from_cache(&self, before: &Inputs) -> Option<f64> {
-        let now = &self.settings.inputs;
+    fn acceleration_from_cache(&self, now: &Inputs) -> Option<f64> {
+        let before = &self.settings.inputs;
         let cached = !self.changed_since_step && self.integrator.caches(self.time, &self.y);
         if !cached || now.Q_p.to_bits() != before.Q_p.to_bits() {
             return None;
