@@ -390,14 +390,13 @@ impl<const N: usize> Integrator<N> {
         // back, all but the statistics (one copy of that per call, not two).
         let saved = LoopState::of(self);
         match self.run(sys, t, y, t_end, from_head) {
-            Ok((y_new, f_start)) => {
+            Ok(f_start) => {
                 if span != 0.0 {
                     let one_step = self.stats.accepted_steps == accepted_before + 1;
                     self.adams
                         .record_call(from_head, one_step, f_start, span, t);
                 }
                 self.adams.wait.tick();
-                *y = y_new;
                 Ok(())
             }
             Err(e) => {
@@ -470,21 +469,24 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
-    /// The Runge-Kutta loop of one call; returns y(t_end) and f(t0, y0). On error its
-    /// caller puts the state at entry back.
+    /// The Runge-Kutta loop of one call from `(t0, y)`: moves `y` to y(t_end) and returns
+    /// f(t0, y(t0)). On error `y` is unchanged, and its caller puts the state at entry back.
+    /// (`y` is written in place, not returned: each copy of the state between two steps is a
+    /// store and a load on the path from one step's last stage to the next step's first.)
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
         t0: f64,
-        y0: &SVector<f64, N>,
+        y: &mut SVector<f64, N>,
         t_end: f64,
         from_head: bool,
-    ) -> Result<(SVector<f64, N>, SVector<f64, N>), SolverError> {
+    ) -> Result<SVector<f64, N>, SolverError> {
+        let y0 = &*y;
         if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
-            return Ok((*y0, self.fsal.f));
+            return Ok(self.fsal.f);
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
         let f_start = self.first_derivative(sys, t0, y0, from_head)?;
@@ -535,7 +537,8 @@ impl<const N: usize> Integrator<N> {
         self.fsal.t = t_end;
         self.fsal.y = at.y;
         self.fsal.f = at.f;
-        Ok((at.y, f_start))
+        *y = at.y;
+        Ok(f_start)
     }
 
     /// f at the call's first point: the cached derivative if the call starts at its

@@ -671,12 +671,11 @@ impl Simulation {
             self.changed_since_step = false;
             self.refresh_line(t, &phases, slopes);
         }
-        let (result, y, work) = self.integrate((t, t_end), &phases, slopes);
+        let (result, work) = self.integrate((t, t_end), &phases, slopes);
         match result {
             // The solver checks that f(t_end, y) is finite, and p1' and p2' are finite only
             // when both flows are: the outputs at t_end are finite.
             Ok(()) => {
-                self.y = y;
                 self.time = t_end;
                 self.phases = phases;
                 Ok((work, self.implausible()))
@@ -693,15 +692,17 @@ impl Simulation {
         }
     }
 
-    /// Runs the solver from `t` to `t_end` on a copy of the state, the line's history
-    /// marked first so that a failure can roll it back; the excitation over the step has
-    /// the `phases` at `t_end` and the input `slopes`.
+    /// Runs the solver from `t` to `t_end`, the line's history marked first so that a
+    /// failure can roll it back; the excitation over the step has the `phases` at `t_end`
+    /// and the input `slopes`. The state moves in place: the solver leaves it as it was
+    /// when it fails, and a copy and back would be two more stores and loads on the path
+    /// from one step's last stage to the next step's first.
     fn integrate(
         &mut self,
         (t, t_end): (f64, f64),
         phases: &Phases,
         slopes: Inputs,
-    ) -> (Result<(), SolverError>, State, StepWork) {
+    ) -> (Result<(), SolverError>, StepWork) {
         if let Some(w) = &mut self.waves {
             w.mark();
         }
@@ -723,14 +724,9 @@ impl Simulation {
             .over_step(t, phases)
             .with_input_slopes(slopes);
         let ode = ValveOde::new(valve, &excitation, self.settings.inputs, t_end, feed);
-        let mut y = self.y;
         let before = self.integrator.stats();
-        let result = self.integrator.advance(&ode, t, &mut y, t_end);
-        (
-            result,
-            y,
-            StepWork::between(&before, &self.integrator.stats()),
-        )
+        let result = self.integrator.advance(&ode, t, &mut self.y, t_end);
+        (result, StepWork::between(&before, &self.integrator.stats()))
     }
 
     /// Whether a failed step lost part of the line's history.
