@@ -160,7 +160,14 @@ pub enum EquilibriumError {
 pub fn reg_root(x: f64, d: f64) -> f64 {
     let a = x.abs();
     if a >= d {
-        a.sqrt().copysign(x)
+        // The sign by a branch, which is predicted, rather than `copysign`, whose two
+        // operations lie on the path of every stage of the solver; the same bits.
+        let root = a.sqrt();
+        if x.is_sign_negative() {
+            -root
+        } else {
+            root
+        }
     } else {
         let r = x / d;
         d.sqrt() * r * (1.25 - 0.25 * r * r)
