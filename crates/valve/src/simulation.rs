@@ -1486,6 +1486,23 @@ mod tests {
         s
     }
 
+    /// A call that sets an input and then a parameter leaves the inputs' own path for the
+    /// general one: refused as a whole when the parameter is (the input unchanged too), and
+    /// taken as a whole when it is not.
+    #[test]
+    fn a_call_of_an_input_and_a_parameter_is_taken_or_refused_as_a_whole() {
+        let vr = |name| variables::by_name(name).unwrap().0;
+        let (w, mu) = (vr("w"), vr("mu"));
+        let mut s = stepped(10);
+        let before = s.clone();
+        let refused = s.set(&[w, mu], &[1e-4, -1.0], Stage::Running);
+        assert!(refused.unwrap_err().contains("mu"));
+        assert_eq!(s, before);
+        s.set(&[w, mu], &[1e-4, 0.3], Stage::Running).unwrap();
+        assert_eq!((s.settings().inputs.w, s.settings().params.mu), (1e-4, 0.3));
+        assert!(s.changed_since_step);
+    }
+
     #[test]
     fn a_saved_run_restores_every_field() {
         for sim in [Simulation::new(), stepped(0), stepped(300)] {
