@@ -136,9 +136,12 @@ impl<const N: usize> LoopState<N> {
 /// Where the loop of one call stands: the current point, f there (the first stage of the
 /// next step), the Jacobian and df/dt there once evaluated, and what the loop remembers
 /// between its attempts.
-struct Progress<const N: usize> {
+struct Progress<'y, const N: usize> {
     t: f64,
-    y: SVector<f64, N>,
+    /// The caller's state itself, moved step by step (the caller keeps a copy to put back
+    /// if the call fails): a copy here was a store and a load more on the path from one
+    /// call's last stage to the next call's first.
+    y: &'y mut SVector<f64, N>,
     f: SVector<f64, N>,
     jac: Option<(SMatrix<f64, N, N>, SVector<f64, N>)>,
     /// Attempts so far, against `max_steps`.
@@ -389,6 +392,7 @@ impl<const N: usize> Integrator<N> {
         // The loop works on the integrator itself, and a failed call puts what it changed
         // back, all but the statistics (one copy of that per call, not two).
         let saved = LoopState::of(self);
+        let y_at_entry = *y;
         match self.run(sys, t, y, t_end, from_head) {
             Ok(f_start) => {
                 if span != 0.0 {
@@ -401,6 +405,7 @@ impl<const N: usize> Integrator<N> {
             }
             Err(e) => {
                 saved.put_back(self);
+                *y = y_at_entry;
                 Err(e)
             }
         }
@@ -470,9 +475,9 @@ impl<const N: usize> Integrator<N> {
     }
 
     /// The Runge-Kutta loop of one call from `(t0, y)`: moves `y` to y(t_end) and returns
-    /// f(t0, y(t0)). On error `y` is unchanged, and its caller puts the state at entry back.
-    /// (`y` is written in place, not returned: each copy of the state between two steps is a
-    /// store and a load on the path from one step's last stage to the next step's first.)
+    /// f(t0, y(t0)). On error its caller puts `y` and the state at entry back. (`y` is
+    /// moved in place, not copied in and out: each copy of the state between two steps is
+    /// a store and a load on the path from one step's last stage to the next step's first.)
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
@@ -481,18 +486,17 @@ impl<const N: usize> Integrator<N> {
         t_end: f64,
         from_head: bool,
     ) -> Result<SVector<f64, N>, SolverError> {
-        let y0 = &*y;
-        if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
+        if !t0.is_finite() || !t_end.is_finite() || !all_finite(y) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
             return Ok(self.fsal.f);
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
-        let f_start = self.first_derivative(sys, t0, y0, from_head)?;
+        let f_start = self.first_derivative(sys, t0, y, from_head)?;
         let mut at = Progress {
             t: t0,
-            y: *y0,
+            y,
             f: f_start,
             jac: None,
             attempts: 0,
@@ -535,9 +539,8 @@ impl<const N: usize> Integrator<N> {
         }
         self.fsal.valid = true;
         self.fsal.t = t_end;
-        self.fsal.y = at.y;
+        self.fsal.y = *at.y;
         self.fsal.f = at.f;
-        *y = at.y;
         Ok(f_start)
     }
 
@@ -565,7 +568,7 @@ impl<const N: usize> Integrator<N> {
     /// A fresh start: Hairer's starting step and, under the automatic choice, the initial
     /// stiffness test: RODAS4 if h0 rho(J) > 3.25. Its Jacobian serves a first RODAS4 step.
     #[inline(always)]
-    fn fresh_start<S: OdeSystem<N>>(&mut self, sys: &S, call: &Call, at: &mut Progress<N>) {
+    fn fresh_start<S: OdeSystem<N>>(&mut self, sys: &S, call: &Call, at: &mut Progress<'_, N>) {
         let tol = &self.settings.tol;
         let h0 = initial_step(sys, tol, at.t, &at.y, &at.f, call.span, call.dir);
         self.stats.rhs_evals += 1;
@@ -587,7 +590,7 @@ impl<const N: usize> Integrator<N> {
 
     /// The limit of attempts (accepted and rejected) per call.
     #[inline(always)]
-    fn count_attempt(&self, call: &Call, at: &mut Progress<N>) -> Result<(), SolverError> {
+    fn count_attempt(&self, call: &Call, at: &mut Progress<'_, N>) -> Result<(), SolverError> {
         if at.attempts >= self.settings.max_steps {
             return Err(SolverError::TooManySteps {
                 t_start: call.t0,
@@ -606,7 +609,7 @@ impl<const N: usize> Integrator<N> {
     fn attempt_dopri5<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::DOPRI5;
@@ -620,7 +623,7 @@ impl<const N: usize> Integrator<N> {
         if self.settings.forced.is_none() {
             self.stiffness.dopri5_verdict(step.h, num, den);
         }
-        at.y = st.y_new;
+        *at.y = st.y_new;
         at.f = st.f_new;
         self.cheap.tick();
         Outcome::Accepted(Accepted {
@@ -638,7 +641,7 @@ impl<const N: usize> Integrator<N> {
     fn attempt_ss43<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::SS43;
@@ -650,7 +653,7 @@ impl<const N: usize> Integrator<N> {
         let forced = self.settings.forced.is_some();
         if finite && err <= 1.0 && (stable || forced) {
             self.cheap.succeeded();
-            at.y = st.y_new;
+            *at.y = st.y_new;
             at.f = st.f_new;
             Outcome::Accepted(Accepted {
                 err,
@@ -672,7 +675,7 @@ impl<const N: usize> Integrator<N> {
     fn attempt_rodas4<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Result<Outcome, SolverError> {
         let ctrl = &Controller::RODAS4;
@@ -710,7 +713,7 @@ impl<const N: usize> Integrator<N> {
                 } else {
                     f64::INFINITY
                 };
-                at.y = y_new;
+                *at.y = y_new;
                 at.f = f_new;
                 return Ok(Outcome::Accepted(Accepted { err, ctrl, rho }));
             }
@@ -725,7 +728,13 @@ impl<const N: usize> Integrator<N> {
     /// An accepted step (its attempt moved y and f): the controller proposes the next
     /// step size, and the loop's time moves to the step's end.
     #[inline(always)]
-    fn complete_step(&mut self, call: &Call, at: &mut Progress<N>, step: &Step, done: &Accepted) {
+    fn complete_step(
+        &mut self,
+        call: &Call,
+        at: &mut Progress<'_, N>,
+        step: &Step,
+        done: &Accepted,
+    ) {
         self.stats.accepted_steps += 1;
         let after_reject = at.after_reject;
         self.control
@@ -742,7 +751,7 @@ impl<const N: usize> Integrator<N> {
     fn check_stiffness<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
         rho: f64,
     ) {
@@ -763,7 +772,7 @@ impl<const N: usize> Integrator<N> {
     /// non-normal J, where DOPRI5 is stable. The Jacobian is reused by the first RODAS4
     /// step.
     #[inline(always)]
-    fn confirm_stiffness<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<N>, h: f64) {
+    fn confirm_stiffness<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<'_, N>, h: f64) {
         let (j, ft) = sys.jacobian(at.t, &at.y);
         self.stats.jacobian_evals += 1;
         let rho = spectral_radius_bound(&j, &self.settings.tol, &at.y);
@@ -810,7 +819,7 @@ impl<const N: usize> Integrator<N> {
     fn reject_step(
         &mut self,
         call: &Call,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
         failed: &Rejected,
     ) -> Result<(), SolverError> {
@@ -846,7 +855,7 @@ impl<const N: usize> Integrator<N> {
     fn singular_matrix(
         &mut self,
         call: &Call,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Result<(), SolverError> {
         self.stats.rejected_steps += 1;
