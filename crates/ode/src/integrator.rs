@@ -133,16 +133,18 @@ impl<const N: usize> LoopState<N> {
     }
 }
 
-/// Where the loop of one call stands: the current point, f there (the first stage of the
-/// next step), the Jacobian and df/dt there once evaluated, and what the loop remembers
-/// between its attempts.
+/// Where the loop of one call stands: the current point, the Jacobian and df/dt there once
+/// evaluated, and what the loop remembers between its attempts. f at the current point
+/// (the first stage of the next step) is kept in the cache itself, `Integrator::fsal.f`,
+/// which the call's end leaves there anyway (a failed call puts the cache back): a copy
+/// here was two stores and two loads more on the path from one call's last stage to the
+/// next call's first.
 struct Progress<'y, const N: usize> {
     t: f64,
     /// The caller's state itself, moved step by step (the caller keeps a copy to put back
     /// if the call fails): a copy here was a store and a load more on the path from one
     /// call's last stage to the next call's first.
     y: &'y mut SVector<f64, N>,
-    f: SVector<f64, N>,
     jac: Option<(SMatrix<f64, N, N>, SVector<f64, N>)>,
     /// Attempts so far, against `max_steps`.
     attempts: u64,
@@ -493,11 +495,11 @@ impl<const N: usize> Integrator<N> {
             return Ok(self.fsal.f);
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
-        let f_start = self.first_derivative(sys, t0, y, from_head)?;
+        self.first_derivative(sys, t0, y, from_head)?;
+        let f_start = self.fsal.f;
         let mut at = Progress {
             t: t0,
             y,
-            f: f_start,
             jac: None,
             attempts: 0,
             after_reject: false,
@@ -524,7 +526,7 @@ impl<const N: usize> Integrator<N> {
             match outcome {
                 Outcome::Accepted(done) => {
                     self.complete_step(&call, &mut at, &step, &done);
-                    sys.accepted(at.t, &at.y, &at.f);
+                    sys.accepted(at.t, at.y, &self.fsal.f);
                     if self.settings.forced.is_none() {
                         self.check_stiffness(sys, &mut at, &step, done.rho);
                     }
@@ -540,12 +542,11 @@ impl<const N: usize> Integrator<N> {
         self.fsal.valid = true;
         self.fsal.t = t_end;
         self.fsal.y = *at.y;
-        self.fsal.f = at.f;
         Ok(f_start)
     }
 
-    /// f at the call's first point: the cached derivative if the call starts at its
-    /// point (`from_head`), else one evaluation.
+    /// f at the call's first point into `fsal.f`: there already if the call starts at the
+    /// cache's point (`from_head`), else one evaluation.
     #[inline(always)]
     fn first_derivative<S: OdeSystem<N>>(
         &mut self,
@@ -553,16 +554,17 @@ impl<const N: usize> Integrator<N> {
         t: f64,
         y: &SVector<f64, N>,
         from_head: bool,
-    ) -> Result<SVector<f64, N>, SolverError> {
+    ) -> Result<(), SolverError> {
         if from_head {
-            return Ok(self.fsal.f);
+            return Ok(());
         }
         let f = sys.rhs(t, y);
         self.stats.rhs_evals += 1;
         if !all_finite(&f) {
             return Err(SolverError::NonFinite { t });
         }
-        Ok(f)
+        self.fsal.f = f;
+        Ok(())
     }
 
     /// A fresh start: Hairer's starting step and, under the automatic choice, the initial
@@ -570,7 +572,7 @@ impl<const N: usize> Integrator<N> {
     #[inline(always)]
     fn fresh_start<S: OdeSystem<N>>(&mut self, sys: &S, call: &Call, at: &mut Progress<'_, N>) {
         let tol = &self.settings.tol;
-        let h0 = initial_step(sys, tol, at.t, &at.y, &at.f, call.span, call.dir);
+        let h0 = initial_step(sys, tol, at.t, at.y, &self.fsal.f, call.span, call.dir);
         self.stats.rhs_evals += 1;
         self.control.h = h0;
         self.control.err_prev = 1.0;
@@ -613,7 +615,7 @@ impl<const N: usize> Integrator<N> {
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::DOPRI5;
-        let st = dopri5_step(sys, at.t, &at.y, step.hs, &at.f);
+        let st = dopri5_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 6;
         let (err, num, den) = st.norms(&self.settings.tol, &at.y);
         let finite = st.finite(err);
@@ -624,7 +626,7 @@ impl<const N: usize> Integrator<N> {
             self.stiffness.dopri5_verdict(step.h, num, den);
         }
         *at.y = st.y_new;
-        at.f = st.f_new;
+        self.fsal.f = st.f_new;
         self.cheap.tick();
         Outcome::Accepted(Accepted {
             err,
@@ -645,7 +647,7 @@ impl<const N: usize> Integrator<N> {
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::SS43;
-        let st = ss43_step(sys, at.t, &at.y, step.hs, &at.f);
+        let st = ss43_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 4;
         let (err, num, den) = st.norms(&self.settings.tol, &at.y);
         let finite = st.finite(err);
@@ -654,7 +656,7 @@ impl<const N: usize> Integrator<N> {
         if finite && err <= 1.0 && (stable || forced) {
             self.cheap.succeeded();
             *at.y = st.y_new;
-            at.f = st.f_new;
+            self.fsal.f = st.f_new;
             Outcome::Accepted(Accepted {
                 err,
                 ctrl,
@@ -696,7 +698,7 @@ impl<const N: usize> Integrator<N> {
             return Ok(Outcome::Singular);
         };
         at.singular = 0;
-        let (y_new, e) = rodas4_step(sys, at.t, &at.y, step.hs, &at.f, &ft, &lu);
+        let (y_new, e) = rodas4_step(sys, at.t, at.y, step.hs, &self.fsal.f, &ft, &lu);
         self.stats.rhs_evals += 5;
         let tol = &self.settings.tol;
         let err = error_norm(tol, &e, &at.y, &y_new);
@@ -714,7 +716,7 @@ impl<const N: usize> Integrator<N> {
                     f64::INFINITY
                 };
                 *at.y = y_new;
-                at.f = f_new;
+                self.fsal.f = f_new;
                 return Ok(Outcome::Accepted(Accepted { err, ctrl, rho }));
             }
         }
