@@ -578,10 +578,10 @@ impl<const N: usize> Integrator<N> {
         self.control.err_prev = 1.0;
         if self.settings.forced.is_none() {
             self.method = Method::DormandPrince54;
-            let (j, ft) = sys.jacobian(at.t, &at.y);
+            let (j, ft) = sys.jacobian(at.t, at.y);
             self.stats.jacobian_evals += 1;
             if all_finite(&j) && all_finite(&ft) {
-                let rho = spectral_radius_bound(&j, &self.settings.tol, &at.y);
+                let rho = spectral_radius_bound(&j, &self.settings.tol, at.y);
                 if h0 * rho > STIFF_HLAMBDA {
                     self.switch_to_stiff();
                 }
@@ -617,7 +617,7 @@ impl<const N: usize> Integrator<N> {
         let ctrl = &Controller::DOPRI5;
         let st = dopri5_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 6;
-        let (err, num, den) = st.norms(&self.settings.tol, &at.y);
+        let (err, num, den) = st.norms(&self.settings.tol, at.y);
         let finite = st.finite(err);
         if !(finite && err <= 1.0) {
             return Outcome::Rejected(Rejected { err, finite, ctrl });
@@ -649,7 +649,7 @@ impl<const N: usize> Integrator<N> {
         let ctrl = &Controller::SS43;
         let st = ss43_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 4;
-        let (err, num, den) = st.norms(&self.settings.tol, &at.y);
+        let (err, num, den) = st.norms(&self.settings.tol, at.y);
         let finite = st.finite(err);
         let stable = quotient_within(step.h, num, den, NONSTIFF_HRHO);
         let forced = self.settings.forced.is_some();
@@ -684,7 +684,7 @@ impl<const N: usize> Integrator<N> {
         let (j, ft) = match at.jac {
             Some(v) => v,
             None => {
-                let v = sys.jacobian(at.t, &at.y);
+                let v = sys.jacobian(at.t, at.y);
                 self.stats.jacobian_evals += 1;
                 if !all_finite(&v.0) || !all_finite(&v.1) {
                     return Err(SolverError::NonFinite { t: at.t });
@@ -701,7 +701,7 @@ impl<const N: usize> Integrator<N> {
         let (y_new, e) = rodas4_step(sys, at.t, at.y, step.hs, &self.fsal.f, &ft, &lu);
         self.stats.rhs_evals += 5;
         let tol = &self.settings.tol;
-        let err = error_norm(tol, &e, &at.y, &y_new);
+        let err = error_norm(tol, &e, at.y, &y_new);
         let mut ok = err.is_finite() && all_finite(&y_new);
         if ok && err <= 1.0 {
             // f(t_new, y_new): first stage of the next step (and
@@ -711,7 +711,7 @@ impl<const N: usize> Integrator<N> {
             ok = all_finite(&f_new);
             if ok {
                 let rho = if self.settings.forced.is_none() {
-                    spectral_radius_bound(&j, tol, &at.y)
+                    spectral_radius_bound(&j, tol, at.y)
                 } else {
                     f64::INFINITY
                 };
@@ -775,9 +775,9 @@ impl<const N: usize> Integrator<N> {
     /// step.
     #[inline(always)]
     fn confirm_stiffness<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<'_, N>, h: f64) {
-        let (j, ft) = sys.jacobian(at.t, &at.y);
+        let (j, ft) = sys.jacobian(at.t, at.y);
         self.stats.jacobian_evals += 1;
-        let rho = spectral_radius_bound(&j, &self.settings.tol, &at.y);
+        let rho = spectral_radius_bound(&j, &self.settings.tol, at.y);
         if all_finite(&j) && all_finite(&ft) && h * rho > NONSTIFF_HRHO {
             self.switch_to_stiff();
             self.stiffness.confirmed();
