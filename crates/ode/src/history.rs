@@ -46,10 +46,6 @@ pub struct History {
     /// next one starts from there (a cache: not part of the history's value).
     #[serde(skip)]
     hint: Hint,
-    /// The last [`History::locate`]'s time and result, until the next change: the valve
-    /// end's read at a step's end and that step's record locate the same time.
-    #[serde(skip)]
-    memo: Memo,
 }
 
 /// A slot remembered between reads; equal to any other, so that it never makes two
@@ -58,35 +54,6 @@ pub struct History {
 struct Hint(Cell<usize>);
 
 impl PartialEq for Hint {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-/// A located time remembered until the history changes (NaN: none); equal to any other,
-/// as [`Hint`]. The time apart, so that a miss reads only it.
-#[derive(Clone, Debug)]
-struct Memo {
-    at: Cell<f64>,
-    locus: Cell<Locus>,
-}
-
-impl Memo {
-    fn clear(&self) {
-        self.at.set(f64::NAN);
-    }
-}
-
-impl Default for Memo {
-    fn default() -> Self {
-        Memo {
-            at: Cell::new(f64::NAN),
-            locus: Cell::new(Locus::at_slot(0, 0.0, false)),
-        }
-    }
-}
-
-impl PartialEq for Memo {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -141,7 +108,6 @@ impl History {
             mark_pushes: 0,
             marked_saved: false,
             hint: Hint::default(),
-            memo: Memo::default(),
         }
     }
 
@@ -178,7 +144,6 @@ impl History {
     /// Forget everything and start at `t` with `samples` (one per channel): the past
     /// before `t` reads as these values, constant.
     pub fn start(&mut self, t: f64, samples: &[Sample]) {
-        self.memo.clear();
         self.first = 0;
         self.len = 0;
         self.last_jump = f64::NEG_INFINITY;
@@ -220,30 +185,17 @@ impl History {
     /// value, derivative 0); after the newest it goes on along the newest tangent.
     #[inline]
     pub fn locate(&self, s: f64) -> Locus {
-        if self.memo.at.get() == s {
-            return self.memo.locus.get();
-        }
-        let locus = self.search(s);
-        self.memo.at.set(s);
-        self.memo.locus.set(locus);
-        locus
-    }
-
-    /// [`History::locate`] without the memo.
-    #[inline]
-    fn search(&self, s: f64) -> Locus {
         debug_assert!(self.len > 0, "locate in an empty history");
-        let newest = self.len - 1;
         if s < self.times[self.first] {
             return Locus::at_slot(self.first, 0.0, false);
         }
-        let lo = self.last_at_or_before(s, newest);
-        self.hint.0.set(self.slot(lo));
-        let s0 = self.slot(lo);
-        if lo == newest {
-            return Locus::at_slot(s0, s - self.times[s0], true);
-        }
-        let s1 = self.slot(lo + 1);
+        let Some(s0) = self.last_at_or_before(s) else {
+            let newest = self.slot(self.len - 1);
+            self.hint.0.set(newest);
+            return Locus::at_slot(newest, s - self.times[newest], true);
+        };
+        self.hint.0.set(s0);
+        let s1 = self.next_slot(s0);
         let g = self.times[s1] - self.times[s0];
         let x = (s - self.times[s0]) / g;
         let x2 = x * x;
@@ -264,33 +216,31 @@ impl History {
         }
     }
 
-    /// The index (oldest 0) of the last record at or before `s` (the right limit of a jump
-    /// at `s`), given `times[first] <= s`: a few steps from the last one found, else by
-    /// bisection.
+    /// The slot of the last record at or before `s` (the right limit of a jump at `s`),
+    /// given `times[first] <= s`, when a record follows it (`None`: the newest is at or
+    /// before `s`). Reads advance by about one record per step: the interval of the last
+    /// one found is tried first, then the one after it, else bisection.
     #[inline]
-    fn last_at_or_before(&self, s: f64, newest: usize) -> usize {
+    fn last_at_or_before(&self, s: f64) -> Option<usize> {
+        let newest = self.len - 1;
         if s >= self.times[self.slot(newest)] {
-            return newest;
+            return None;
         }
+        // The hint's index: a record of the history (not past the newest) with one after it.
         let hint = self.hint.0.get();
-        let mut k = if hint >= self.first {
+        let k = if hint >= self.first {
             hint - self.first
         } else {
             hint + self.capacity - self.first
         };
-        if k <= newest {
-            // At `newest` the first branch applies (s is before it), so k + 1 <= newest.
-            for _ in 0..4 {
-                if self.times[self.slot(k)] > s {
-                    if k == 0 {
-                        break;
-                    }
-                    k -= 1;
-                } else if self.times[self.slot(k + 1)] <= s {
-                    k += 1;
-                } else {
-                    return k;
-                }
+        if k < newest && self.times[hint] <= s {
+            let next = self.next_slot(hint);
+            if s < self.times[next] {
+                return Some(hint);
+            }
+            // The newest is after s (above), so a record after `next` exists.
+            if k + 1 < newest && s < self.times[self.next_slot(next)] {
+                return Some(next);
             }
         }
         let (mut lo, mut hi) = (0, newest);
@@ -302,7 +252,7 @@ impl History {
                 hi = mid;
             }
         }
-        lo
+        Some(self.slot(lo))
     }
 
     /// Channel `c` at the time of `locus`: value and derivative.
@@ -376,7 +326,6 @@ impl History {
     /// [`History::oldest_time`] that the history still reaches back far enough. Fails
     /// only when even the mark's newest record was overwritten.
     pub fn rollback(&mut self, mark: &Mark) -> Result<(), String> {
-        self.memo.clear();
         let added = usize::try_from(self.pushes - mark.pushes).unwrap_or(usize::MAX);
         if added >= self.len {
             return Err(format!(
@@ -433,6 +382,16 @@ impl History {
         Ok(())
     }
 
+    /// The slot after `slot` in ring order.
+    #[inline]
+    fn next_slot(&self, slot: usize) -> usize {
+        if slot + 1 == self.capacity {
+            0
+        } else {
+            slot + 1
+        }
+    }
+
     #[inline]
     fn slot(&self, k: usize) -> usize {
         let s = self.first + k;
@@ -454,7 +413,6 @@ impl History {
     }
 
     fn write(&mut self, k: usize, t: f64, samples: &[Sample]) {
-        self.memo.clear();
         debug_assert_eq!(samples.len(), self.channels);
         let slot = self.slot(k);
         let n = self.channels * 2;
@@ -568,7 +526,6 @@ mod tests {
         let bisected = |s: f64| {
             let fresh = History {
                 hint: Hint::default(),
-                memo: Memo::default(),
                 ..h.clone()
             };
             fresh.at(s, 0)
