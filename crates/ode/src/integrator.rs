@@ -136,13 +136,18 @@ impl<const N: usize> LoopState<N> {
     }
 }
 
-/// Where the loop of one call stands: the current point, f there (the first stage of the
-/// next step), the Jacobian and df/dt there once evaluated, and what the loop remembers
-/// between its attempts.
-struct Progress<const N: usize> {
+/// Where the loop of one call stands: the current point, the Jacobian and df/dt there once
+/// evaluated, and what the loop remembers between its attempts. f at the current point
+/// (the first stage of the next step) is kept in the cache itself, `Integrator::fsal.f`,
+/// which the call's end leaves there anyway (a failed call puts the cache back): a copy
+/// here was two stores and two loads more on the path from one call's last stage to the
+/// next call's first.
+struct Progress<'y, const N: usize> {
     t: f64,
-    y: SVector<f64, N>,
-    f: SVector<f64, N>,
+    /// The caller's state itself, moved step by step (the caller keeps a copy to put back
+    /// if the call fails): a copy here was a store and a load more on the path from one
+    /// call's last stage to the next call's first.
+    y: &'y mut SVector<f64, N>,
     jac: Option<(SMatrix<f64, N, N>, SVector<f64, N>)>,
     /// Attempts so far, against `max_steps`.
     attempts: u64,
@@ -395,19 +400,20 @@ impl<const N: usize> Integrator<N> {
         // The loop works on the integrator itself, and a failed call puts what it changed
         // back, all but the statistics (one copy of that per call, not two).
         let saved = LoopState::of(self);
+        let y_at_entry = *y;
         match self.run(sys, t, y, t_end, from_head) {
-            Ok((y_new, f_start, crossed)) => {
+            Ok((f_start, crossed)) => {
                 if span != 0.0 {
                     let one_step = self.stats.accepted_steps == accepted_before + 1 && !crossed;
                     self.adams
                         .record_call(from_head, one_step, f_start, span, t);
                 }
                 self.adams.wait.tick();
-                *y = y_new;
                 Ok(())
             }
             Err(e) => {
                 saved.put_back(self);
+                *y = y_at_entry;
                 Err(e)
             }
         }
@@ -484,28 +490,31 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
-    /// The Runge-Kutta loop of one call; returns y(t_end), f(t0, y0) and whether a step
-    /// ended on a breakpoint. On error its caller puts the state at entry back.
+    /// The Runge-Kutta loop of one call from `(t0, y)`: moves `y` to y(t_end) and returns
+    /// f(t0, y(t0)) and whether a step ended on a breakpoint. On error its caller puts `y`
+    /// and the state at entry back. (`y` is moved in place, not copied in and out: each
+    /// copy of the state between two steps is a store and a load on the path from one
+    /// step's last stage to the next step's first.)
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
         t0: f64,
-        y0: &SVector<f64, N>,
+        y: &mut SVector<f64, N>,
         t_end: f64,
         from_head: bool,
-    ) -> Result<(SVector<f64, N>, SVector<f64, N>, bool), SolverError> {
-        if !t0.is_finite() || !t_end.is_finite() || !all_finite(y0) {
+    ) -> Result<(SVector<f64, N>, bool), SolverError> {
+        if !t0.is_finite() || !t_end.is_finite() || !all_finite(y) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
-            return Ok((*y0, self.fsal.f, false));
+            return Ok((self.fsal.f, false));
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
-        let f_start = self.first_derivative(sys, t0, y0, from_head)?;
+        self.first_derivative(sys, t0, y, from_head)?;
+        let f_start = self.fsal.f;
         let mut at = Progress {
             t: t0,
-            y: *y0,
-            f: f_start,
+            y,
             jac: None,
             attempts: 0,
             after_reject: false,
@@ -536,7 +545,7 @@ impl<const N: usize> Integrator<N> {
             match outcome {
                 Outcome::Accepted(done) => {
                     self.complete_step(&call, &mut at, &step, &done);
-                    sys.accepted(at.t, &at.y, &at.f);
+                    sys.accepted(at.t, at.y, &self.fsal.f);
                     if step.breakpoint {
                         self.cross_breakpoint(sys, &mut at);
                     }
@@ -554,9 +563,8 @@ impl<const N: usize> Integrator<N> {
         }
         self.fsal.valid = true;
         self.fsal.t = t_end;
-        self.fsal.y = at.y;
-        self.fsal.f = at.f;
-        Ok((at.y, f_start, at.crossed))
+        self.fsal.y = *at.y;
+        Ok((f_start, at.crossed))
     }
 
     /// A step ended on a breakpoint and the system has taken note of it: f there is now
@@ -564,13 +572,13 @@ impl<const N: usize> Integrator<N> {
     /// limit).
     #[inline(never)]
     fn cross_breakpoint<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<N>) {
-        at.f = sys.rhs(at.t, &at.y);
+        self.fsal.f = sys.rhs(at.t, at.y);
         self.stats.rhs_evals += 1;
         at.crossed = true;
     }
 
-    /// f at the call's first point: the cached derivative if the call starts at its
-    /// point (`from_head`), else one evaluation.
+    /// f at the call's first point into `fsal.f`: there already if the call starts at the
+    /// cache's point (`from_head`), else one evaluation.
     #[inline(always)]
     fn first_derivative<S: OdeSystem<N>>(
         &mut self,
@@ -578,33 +586,34 @@ impl<const N: usize> Integrator<N> {
         t: f64,
         y: &SVector<f64, N>,
         from_head: bool,
-    ) -> Result<SVector<f64, N>, SolverError> {
+    ) -> Result<(), SolverError> {
         if from_head {
-            return Ok(self.fsal.f);
+            return Ok(());
         }
         let f = sys.rhs(t, y);
         self.stats.rhs_evals += 1;
         if !all_finite(&f) {
             return Err(SolverError::NonFinite { t });
         }
-        Ok(f)
+        self.fsal.f = f;
+        Ok(())
     }
 
     /// A fresh start: Hairer's starting step and, under the automatic choice, the initial
     /// stiffness test: RODAS4 if h0 rho(J) > 3.25. Its Jacobian serves a first RODAS4 step.
     #[inline(always)]
-    fn fresh_start<S: OdeSystem<N>>(&mut self, sys: &S, call: &Call, at: &mut Progress<N>) {
+    fn fresh_start<S: OdeSystem<N>>(&mut self, sys: &S, call: &Call, at: &mut Progress<'_, N>) {
         let tol = &self.settings.tol;
-        let h0 = initial_step(sys, tol, at.t, &at.y, &at.f, call.span, call.dir);
+        let h0 = initial_step(sys, tol, at.t, at.y, &self.fsal.f, call.span, call.dir);
         self.stats.rhs_evals += 1;
         self.control.h = h0;
         self.control.err_prev = 1.0;
         if self.settings.forced.is_none() {
             self.method = Method::DormandPrince54;
-            let (j, ft) = sys.jacobian(at.t, &at.y);
+            let (j, ft) = sys.jacobian(at.t, at.y);
             self.stats.jacobian_evals += 1;
             if all_finite(&j) && all_finite(&ft) {
-                let rho = spectral_radius_bound(&j, &self.settings.tol, &at.y);
+                let rho = spectral_radius_bound(&j, &self.settings.tol, at.y);
                 if h0 * rho > STIFF_HLAMBDA {
                     self.switch_to_stiff();
                 }
@@ -615,7 +624,7 @@ impl<const N: usize> Integrator<N> {
 
     /// The limit of attempts (accepted and rejected) per call.
     #[inline(always)]
-    fn count_attempt(&self, call: &Call, at: &mut Progress<N>) -> Result<(), SolverError> {
+    fn count_attempt(&self, call: &Call, at: &mut Progress<'_, N>) -> Result<(), SolverError> {
         if at.attempts >= self.settings.max_steps {
             return Err(SolverError::TooManySteps {
                 t_start: call.t0,
@@ -634,13 +643,13 @@ impl<const N: usize> Integrator<N> {
     fn attempt_dopri5<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::DOPRI5;
-        let st = dopri5_step(sys, at.t, &at.y, step.hs, &at.f);
+        let st = dopri5_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 6;
-        let (err, num, den) = st.norms(&self.settings.tol, &at.y);
+        let (err, num, den) = st.norms(&self.settings.tol, at.y);
         let finite = st.finite(err);
         if !(finite && err <= 1.0) {
             return Outcome::Rejected(Rejected { err, finite, ctrl });
@@ -648,8 +657,8 @@ impl<const N: usize> Integrator<N> {
         if self.settings.forced.is_none() {
             self.stiffness.dopri5_verdict(step.h, num, den);
         }
-        at.y = st.y_new;
-        at.f = st.f_new;
+        *at.y = st.y_new;
+        self.fsal.f = st.f_new;
         self.cheap.tick();
         Outcome::Accepted(Accepted {
             err,
@@ -666,20 +675,20 @@ impl<const N: usize> Integrator<N> {
     fn attempt_ss43<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Outcome {
         let ctrl = &Controller::SS43;
-        let st = ss43_step(sys, at.t, &at.y, step.hs, &at.f);
+        let st = ss43_step(sys, at.t, at.y, step.hs, &self.fsal.f);
         self.stats.rhs_evals += 4;
-        let (err, num, den) = st.norms(&self.settings.tol, &at.y);
+        let (err, num, den) = st.norms(&self.settings.tol, at.y);
         let finite = st.finite(err);
         let stable = quotient_within(step.h, num, den, NONSTIFF_HRHO);
         let forced = self.settings.forced.is_some();
         if finite && err <= 1.0 && (stable || forced) {
             self.cheap.succeeded();
-            at.y = st.y_new;
-            at.f = st.f_new;
+            *at.y = st.y_new;
+            self.fsal.f = st.f_new;
             Outcome::Accepted(Accepted {
                 err,
                 ctrl,
@@ -700,14 +709,14 @@ impl<const N: usize> Integrator<N> {
     fn attempt_rodas4<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Result<Outcome, SolverError> {
         let ctrl = &Controller::RODAS4;
         let (j, ft) = match at.jac {
             Some(v) => v,
             None => {
-                let v = sys.jacobian(at.t, &at.y);
+                let v = sys.jacobian(at.t, at.y);
                 self.stats.jacobian_evals += 1;
                 if !all_finite(&v.0) || !all_finite(&v.1) {
                     return Err(SolverError::NonFinite { t: at.t });
@@ -721,10 +730,10 @@ impl<const N: usize> Integrator<N> {
             return Ok(Outcome::Singular);
         };
         at.singular = 0;
-        let (y_new, e) = rodas4_step(sys, at.t, &at.y, step.hs, &at.f, &ft, &lu);
+        let (y_new, e) = rodas4_step(sys, at.t, at.y, step.hs, &self.fsal.f, &ft, &lu);
         self.stats.rhs_evals += 5;
         let tol = &self.settings.tol;
-        let err = error_norm(tol, &e, &at.y, &y_new);
+        let err = error_norm(tol, &e, at.y, &y_new);
         let mut ok = err.is_finite() && all_finite(&y_new);
         if ok && err <= 1.0 {
             // f(t_new, y_new): first stage of the next step (and
@@ -734,12 +743,12 @@ impl<const N: usize> Integrator<N> {
             ok = all_finite(&f_new);
             if ok {
                 let rho = if self.settings.forced.is_none() {
-                    spectral_radius_bound(&j, tol, &at.y)
+                    spectral_radius_bound(&j, tol, at.y)
                 } else {
                     f64::INFINITY
                 };
-                at.y = y_new;
-                at.f = f_new;
+                *at.y = y_new;
+                self.fsal.f = f_new;
                 return Ok(Outcome::Accepted(Accepted { err, ctrl, rho }));
             }
         }
@@ -753,7 +762,13 @@ impl<const N: usize> Integrator<N> {
     /// An accepted step (its attempt moved y and f): the controller proposes the next
     /// step size, and the loop's time moves to the step's end.
     #[inline(always)]
-    fn complete_step(&mut self, call: &Call, at: &mut Progress<N>, step: &Step, done: &Accepted) {
+    fn complete_step(
+        &mut self,
+        call: &Call,
+        at: &mut Progress<'_, N>,
+        step: &Step,
+        done: &Accepted,
+    ) {
         self.stats.accepted_steps += 1;
         let after_reject = at.after_reject;
         self.control
@@ -770,7 +785,7 @@ impl<const N: usize> Integrator<N> {
     fn check_stiffness<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
         rho: f64,
     ) {
@@ -791,10 +806,10 @@ impl<const N: usize> Integrator<N> {
     /// non-normal J, where DOPRI5 is stable. The Jacobian is reused by the first RODAS4
     /// step.
     #[inline(always)]
-    fn confirm_stiffness<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<N>, h: f64) {
-        let (j, ft) = sys.jacobian(at.t, &at.y);
+    fn confirm_stiffness<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<'_, N>, h: f64) {
+        let (j, ft) = sys.jacobian(at.t, at.y);
         self.stats.jacobian_evals += 1;
-        let rho = spectral_radius_bound(&j, &self.settings.tol, &at.y);
+        let rho = spectral_radius_bound(&j, &self.settings.tol, at.y);
         if all_finite(&j) && all_finite(&ft) && h * rho > NONSTIFF_HRHO {
             self.switch_to_stiff();
             self.stiffness.confirmed();
@@ -838,7 +853,7 @@ impl<const N: usize> Integrator<N> {
     fn reject_step(
         &mut self,
         call: &Call,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
         failed: &Rejected,
     ) -> Result<(), SolverError> {
@@ -874,7 +889,7 @@ impl<const N: usize> Integrator<N> {
     fn singular_matrix(
         &mut self,
         call: &Call,
-        at: &mut Progress<N>,
+        at: &mut Progress<'_, N>,
         step: &Step,
     ) -> Result<(), SolverError> {
         self.stats.rejected_steps += 1;

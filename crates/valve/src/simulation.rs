@@ -504,8 +504,10 @@ impl Simulation {
     pub fn set<T: Value>(&mut self, vrs: &[u32], values: &[T], stage: Stage) -> Result<(), String> {
         let initialised = matches!(stage, Stage::Running | Stage::ContinuousTime);
         // With a line, a change of Q_p reaches the line's pump end: the full path.
-        if initialised && self.line.is_none() && vrs.iter().all(|vr| is_input(*vr)) {
-            return self.set_inputs(vrs, values);
+        if initialised && self.line.is_none() {
+            if let Some(done) = self.set_inputs(vrs, values) {
+                return done;
+            }
         }
         let mut s = self.settings;
         for (vr, value) in vrs.iter().zip(values) {
@@ -524,42 +526,56 @@ impl Simulation {
     /// derivative means finite flows: `p2'` is `(Q_v - Q_t) / c2`.) That derivative is
     /// also the first stage of the next step, so the solver restarts from it instead of
     /// evaluating it again (docs/model.md section 7.10). A call that fails changes nothing.
-    fn set_inputs<T: Value>(&mut self, vrs: &[u32], values: &[T]) -> Result<(), String> {
-        let before = self.settings.inputs;
+    /// `None`, with nothing changed, when `vrs` are not all inputs of type `T`: then the
+    /// general path of [`Simulation::set`] takes the call (and finds any error this one
+    /// would have found first, in the same order).
+    fn set_inputs<T: Value>(&mut self, vrs: &[u32], values: &[T]) -> Option<Result<(), String>> {
+        // Written into a copy, kept in registers, and stored once taken: the steps of the
+        // restart read the new inputs from there, not back from memory right after their
+        // stores (a load that spans two such stores cannot take their values on its way).
+        let mut u = self.settings.inputs;
         for (vr, value) in vrs.iter().zip(values) {
-            let checked = lookup(*vr, T::TYPE).and_then(|v| value.check(*vr, v).map(|()| v));
-            match checked {
-                // Straight into the inputs, as `set_input_derivatives` writes the slopes:
-                // what the table's setter of an input does, without its indirect call.
-                Ok(Variable {
-                    role: Role::Input(id),
-                    ..
-                }) => value.set_input(*id, &mut self.settings.inputs),
-                Ok(v) => value.set(&v.access, &mut self.settings),
-                Err(why) => {
-                    self.settings.inputs = before;
-                    return Err(why);
-                }
+            let (v, id) = match lookup(*vr, T::TYPE) {
+                Ok(
+                    v @ Variable {
+                        role: Role::Input(id),
+                        ..
+                    },
+                ) => (v, *id),
+                _ => return None,
+            };
+            if let Err(why) = value.check(*vr, v) {
+                return Some(Err(why));
             }
+            // Straight into the inputs, as `set_input_derivatives` writes the slopes: what
+            // the table's setter of an input does, without its indirect call.
+            value.set_input(id, &mut u);
         }
-        if self.settings.inputs == before {
+        Some(self.take_inputs(vrs, u))
+    }
+
+    /// Take the inputs `u` (`vrs` were set), with the solver's restart at them; refused,
+    /// with nothing changed, when they leave the model non-finite.
+    #[inline(always)]
+    fn take_inputs(&mut self, vrs: &[u32], u: Inputs) -> Result<(), String> {
+        if u == self.settings.inputs {
             return Ok(());
         }
-        if let Some(a) = self.acceleration_from_cache(&before) {
+        if let Some(a) = self.acceleration_from_cache(&u) {
             // Only X'' moved, and the rest of the cached derivative is finite.
             if !a.is_finite() {
-                self.settings.inputs = before;
                 return Err(non_finite_after(vrs, self.time));
             }
+            self.settings.inputs = u;
             self.initial_state_stale = true;
             self.integrator.restart_with(physics::V, a);
             return Ok(());
         }
-        let f = self.derivatives_now(&self.inputs_now(self.settings.inputs));
+        let f = self.derivatives_now(&self.inputs_now(u));
         if !f.iter().all(|x| x.is_finite()) {
-            self.settings.inputs = before;
             return Err(non_finite_after(vrs, self.time));
         }
+        self.settings.inputs = u;
         self.initial_state_stale = true;
         if !self.changed_since_step {
             // Otherwise the next step starts afresh anyway.
@@ -568,13 +584,13 @@ impl Simulation {
         Ok(())
     }
 
-    /// `X''` at the current inputs, when only `w` and `w_dot` changed since `before` and
-    /// the solver's cache holds the derivative at the current point with the current
+    /// `X''` at the inputs `now`, when only `w` and `w_dot` differ from the current ones
+    /// and the solver's cache holds the derivative at the current point with the current
     /// parameters: in the paper's form that derivative at the new inputs is the cached
     /// one with `X''` replaced (docs/model.md section 7.10), bit for bit what a whole
     /// evaluation gives. `None` when a whole evaluation is needed.
-    fn acceleration_from_cache(&self, before: &Inputs) -> Option<f64> {
-        let now = &self.settings.inputs;
+    fn acceleration_from_cache(&self, now: &Inputs) -> Option<f64> {
+        let before = &self.settings.inputs;
         let cached = !self.changed_since_step && self.integrator.caches(self.time, &self.y);
         if !cached || now.Q_p.to_bits() != before.Q_p.to_bits() {
             return None;
@@ -656,12 +672,11 @@ impl Simulation {
             self.changed_since_step = false;
             self.refresh_line(t, &phases, slopes);
         }
-        let (result, y, work) = self.integrate((t, t_end), &phases, slopes);
+        let (result, work) = self.integrate((t, t_end), &phases, slopes);
         match result {
             // The solver checks that f(t_end, y) is finite, and p1' and p2' are finite only
             // when both flows are: the outputs at t_end are finite.
             Ok(()) => {
-                self.y = y;
                 self.time = t_end;
                 self.phases = phases;
                 Ok((work, self.implausible()))
@@ -678,15 +693,17 @@ impl Simulation {
         }
     }
 
-    /// Runs the solver from `t` to `t_end` on a copy of the state, the line's history
-    /// marked first so that a failure can roll it back; the excitation over the step has
-    /// the `phases` at `t_end` and the input `slopes`.
+    /// Runs the solver from `t` to `t_end`, the line's history marked first so that a
+    /// failure can roll it back; the excitation over the step has the `phases` at `t_end`
+    /// and the input `slopes`. The state moves in place: the solver leaves it as it was
+    /// when it fails, and a copy and back would be two more stores and loads on the path
+    /// from one step's last stage to the next step's first.
     fn integrate(
         &mut self,
         (t, t_end): (f64, f64),
         phases: &Phases,
         slopes: Inputs,
-    ) -> (Result<(), SolverError>, State, StepWork) {
+    ) -> (Result<(), SolverError>, StepWork) {
         if let Some(w) = &mut self.waves {
             w.mark();
         }
@@ -708,15 +725,10 @@ impl Simulation {
             .excitation
             .over_step(t, phases)
             .with_input_slopes(slopes);
-        let ode = ValveOde::new(valve, excitation, self.settings.inputs, t_end, feed);
-        let mut y = self.y;
+        let ode = ValveOde::new(valve, &excitation, self.settings.inputs, t_end, feed);
         let before = self.integrator.stats();
-        let result = self.integrator.advance(&ode, t, &mut y, t_end);
-        (
-            result,
-            y,
-            StepWork::between(&before, &self.integrator.stats()),
-        )
+        let result = self.integrator.advance(&ode, t, &mut self.y, t_end);
+        (result, StepWork::between(&before, &self.integrator.stats()))
     }
 
     /// Whether a failed step lost part of the line's history.
@@ -747,10 +759,12 @@ impl Simulation {
     /// The first time a pressure leaves [`PLAUSIBLE_PRESSURE`], the warning to give.
     fn implausible(&mut self) -> Option<String> {
         let (lo, hi) = PLAUSIBLE_PRESSURE;
-        if self.implausible_reported {
+        let (p1, p2) = (self.y[physics::P1], self.y[physics::P2]);
+        // Both inside (what every step finds) is two tests of each, without the search.
+        if self.implausible_reported || (lo <= p1 && p1 <= hi && lo <= p2 && p2 <= hi) {
             return None;
         }
-        let (name, p) = [("p1", self.y[physics::P1]), ("p2", self.y[physics::P2])]
+        let (name, p) = [("p1", p1), ("p2", p2)]
             .into_iter()
             .find(|(_, p)| !(lo..=hi).contains(p))?;
         self.implausible_reported = true;
@@ -1259,12 +1273,6 @@ fn settable(vr: u32, v: &Variable, stage: Stage) -> Result<(), String> {
     Ok(())
 }
 
-/// Whether `vr` is an input.
-#[inline]
-fn is_input(vr: u32) -> bool {
-    variables::by_reference(vr).is_some_and(|v| matches!(v.role, Role::Input(_)))
-}
-
 /// Why the derivative `dy` at `y` was refused: its component `i` is not finite (out of
 /// line: the derivatives' path stays small).
 #[cold]
@@ -1478,6 +1486,23 @@ mod tests {
             s.step(t, t + 1e-4).unwrap();
         }
         s
+    }
+
+    /// A call that sets an input and then a parameter leaves the inputs' own path for the
+    /// general one: refused as a whole when the parameter is (the input unchanged too), and
+    /// taken as a whole when it is not.
+    #[test]
+    fn a_call_of_an_input_and_a_parameter_is_taken_or_refused_as_a_whole() {
+        let vr = |name| variables::by_name(name).unwrap().0;
+        let (w, mu) = (vr("w"), vr("mu"));
+        let mut s = stepped(10);
+        let before = s.clone();
+        let refused = s.set(&[w, mu], &[1e-4, -1.0], Stage::Running);
+        assert!(refused.unwrap_err().contains("mu"));
+        assert_eq!(s, before);
+        s.set(&[w, mu], &[1e-4, 0.3], Stage::Running).unwrap();
+        assert_eq!((s.settings().inputs.w, s.settings().params.mu), (1e-4, 0.3));
+        assert!(s.changed_since_step);
     }
 
     #[test]
