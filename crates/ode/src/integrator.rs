@@ -7,13 +7,16 @@
 //!
 //! * `first_derivative`: f at the call's start, cached or evaluated;
 //! * `fresh_start`: Hairer's starting step and the initial stiffness test;
-//! * `StepControl::next_step`: the landing rule cuts the next step from the proposal;
+//! * `StepControl::next_step`: the landing rule cuts the next step from the proposal,
+//!   and `Step::cut_at` ends it at the system's next breakpoint (`OdeSystem::breakpoint`);
 //! * `count_attempt`: the limit of attempts per call;
 //! * `cheap::explicit_pair`: the 4(3) pair in place of DOPRI5 for a landing step;
 //! * `attempt_dopri5`, `attempt_ss43`, `attempt_rodas4`: one step with the current method
 //!   and its error test (an accepted step moves y and f to its end);
 //! * `complete_step`: the controller proposes the next step size, and the loop moves on
 //!   to the step's end;
+//! * `cross_breakpoint`: after a step that ended on a breakpoint, f there afresh (the
+//!   right limit);
 //! * `check_stiffness`: the stiffness detection and the switch of method;
 //! * `reject_step`, `cheap_pair_yields`, `singular_matrix`: what a failed attempt does.
 
@@ -152,6 +155,9 @@ struct Progress<'y, const N: usize> {
     after_reject: bool,
     /// Consecutive singular iteration matrices.
     singular: u32,
+    /// A step of the call ended on a breakpoint: f jumped there, so the call is no point
+    /// of an Adams history.
+    crossed: bool,
 }
 
 /// The outcome of one attempted step.
@@ -386,7 +392,7 @@ impl<const N: usize> Integrator<N> {
         t_end: f64,
     ) -> Result<(), SolverError> {
         let span = t_end - t;
-        if self.adams_ready(t, y, span) && self.adams_step(sys, t, y, span) {
+        if self.adams_ready(sys, t, y, span) && self.adams_step(sys, t, y, span) {
             return Ok(());
         }
         let from_head = self.fsal.holds(t, y);
@@ -396,9 +402,9 @@ impl<const N: usize> Integrator<N> {
         let saved = LoopState::of(self);
         let y_at_entry = *y;
         match self.run(sys, t, y, t_end, from_head) {
-            Ok(f_start) => {
+            Ok((f_start, crossed)) => {
                 if span != 0.0 {
-                    let one_step = self.stats.accepted_steps == accepted_before + 1;
+                    let one_step = self.stats.accepted_steps == accepted_before + 1 && !crossed;
                     self.adams
                         .record_call(from_head, one_step, f_start, span, t);
                 }
@@ -415,10 +421,17 @@ impl<const N: usize> Integrator<N> {
 
     /// Whether the call from (t, y) over `span` can be one Adams step: the call starts at
     /// the FSAL point of a history of five points spaced `span` apart, the explicit
-    /// methods are in use, and their last error shows that the step is set by the landing
-    /// points and not by the tolerance (as for the cheap pair).
+    /// methods are in use, their last error shows that the step is set by the landing
+    /// points and not by the tolerance (as for the cheap pair), and no breakpoint of the
+    /// system lies within it.
     #[inline]
-    fn adams_ready(&self, t: f64, y: &SVector<f64, N>, span: f64) -> bool {
+    fn adams_ready<S: OdeSystem<N>>(
+        &self,
+        sys: &S,
+        t: f64,
+        y: &SVector<f64, N>,
+        span: f64,
+    ) -> bool {
         self.adams.full()
             && self.adams.wait.ready()
             && self.settings.forced.is_none()
@@ -427,6 +440,7 @@ impl<const N: usize> Integrator<N> {
             && self.adams.spaced_as(span, t)
             && span <= self.settings.max_step
             && self.fsal.holds(t, y)
+            && sys.breakpoint(t, t + span).is_none()
     }
 
     /// One ABM5 PECE step over the whole call. Accepted when it meets the tolerance and
@@ -477,9 +491,10 @@ impl<const N: usize> Integrator<N> {
     }
 
     /// The Runge-Kutta loop of one call from `(t0, y)`: moves `y` to y(t_end) and returns
-    /// f(t0, y(t0)). On error its caller puts `y` and the state at entry back. (`y` is
-    /// moved in place, not copied in and out: each copy of the state between two steps is
-    /// a store and a load on the path from one step's last stage to the next step's first.)
+    /// f(t0, y(t0)) and whether a step ended on a breakpoint. On error its caller puts `y`
+    /// and the state at entry back. (`y` is moved in place, not copied in and out: each
+    /// copy of the state between two steps is a store and a load on the path from one
+    /// step's last stage to the next step's first.)
     fn run<S: OdeSystem<N>>(
         &mut self,
         sys: &S,
@@ -487,12 +502,12 @@ impl<const N: usize> Integrator<N> {
         y: &mut SVector<f64, N>,
         t_end: f64,
         from_head: bool,
-    ) -> Result<SVector<f64, N>, SolverError> {
+    ) -> Result<(SVector<f64, N>, bool), SolverError> {
         if !t0.is_finite() || !t_end.is_finite() || !all_finite(y) {
             return Err(SolverError::NonFinite { t: t0 });
         }
         if t_end == t0 {
-            return Ok(self.fsal.f);
+            return Ok((self.fsal.f, false));
         }
         let call = Call::new(t0, t_end, self.control.h, self.settings.max_step);
         self.first_derivative(sys, t0, y, from_head)?;
@@ -504,6 +519,7 @@ impl<const N: usize> Integrator<N> {
             attempts: 0,
             after_reject: false,
             singular: 0,
+            crossed: false,
         };
         if let Some(m) = self.settings.forced {
             self.method = m;
@@ -513,6 +529,9 @@ impl<const N: usize> Integrator<N> {
         }
         loop {
             let step = self.control.next_step(&call, at.t);
+            // A breakpoint within the time resolution after the step's end is at its end.
+            let breakpoint = sys.breakpoint(at.t, step.t_new + call.dir * call.t_res);
+            let step = step.cut_at(&call, at.t, breakpoint);
             self.count_attempt(&call, &mut at)?;
             if self.settings.forced.is_none() {
                 let err_prev = self.control.err_prev;
@@ -527,6 +546,9 @@ impl<const N: usize> Integrator<N> {
                 Outcome::Accepted(done) => {
                     self.complete_step(&call, &mut at, &step, &done);
                     sys.accepted(at.t, at.y, &self.fsal.f);
+                    if step.breakpoint {
+                        self.cross_breakpoint(sys, &mut at);
+                    }
                     if self.settings.forced.is_none() {
                         self.check_stiffness(sys, &mut at, &step, done.rho);
                     }
@@ -542,7 +564,17 @@ impl<const N: usize> Integrator<N> {
         self.fsal.valid = true;
         self.fsal.t = t_end;
         self.fsal.y = *at.y;
-        Ok(f_start)
+        Ok((f_start, at.crossed))
+    }
+
+    /// A step ended on a breakpoint and the system has taken note of it: f there is now
+    /// its right limit, evaluated afresh for the next step (the FSAL stage held the left
+    /// limit).
+    #[inline(never)]
+    fn cross_breakpoint<S: OdeSystem<N>>(&mut self, sys: &S, at: &mut Progress<N>) {
+        self.fsal.f = sys.rhs(at.t, at.y);
+        self.stats.rhs_evals += 1;
+        at.crossed = true;
     }
 
     /// f at the call's first point into `fsal.f`: there already if the call starts at the
@@ -883,6 +915,73 @@ mod tests {
     use crate::test_problems::{
         integrator_after_adams_steps, rel_err, tol4, Linear, Smooth, M4, V4,
     };
+
+    /// `y_i' = (i + 1) u(t)`, `u` jumping from 1 to 3 at `T_JUMP`, a breakpoint it
+    /// reports (its left limit until a step ends there), with the accepted step ends.
+    struct Kinked {
+        crossed: std::cell::Cell<bool>,
+        ends: std::cell::RefCell<Vec<f64>>,
+    }
+
+    const T_JUMP: f64 = 0.3;
+
+    impl Kinked {
+        fn new() -> Self {
+            Kinked {
+                crossed: false.into(),
+                ends: Vec::new().into(),
+            }
+        }
+
+        fn exact(t: f64) -> V4 {
+            let s = if t < T_JUMP {
+                t
+            } else {
+                T_JUMP + 3.0 * (t - T_JUMP)
+            };
+            V4::new(1.0, 2.0, 3.0, 4.0) * s
+        }
+    }
+
+    impl OdeSystem<4> for Kinked {
+        fn rhs(&self, t: f64, _y: &V4) -> V4 {
+            let right = t > T_JUMP || (t == T_JUMP && self.crossed.get());
+            V4::new(1.0, 2.0, 3.0, 4.0) * if right { 3.0 } else { 1.0 }
+        }
+        fn jacobian(&self, _t: f64, _y: &V4) -> (M4, V4) {
+            (M4::zeros(), V4::zeros())
+        }
+        fn accepted(&self, t: f64, _y: &V4, _f: &V4) {
+            self.ends.borrow_mut().push(t);
+            if t >= T_JUMP {
+                self.crossed.set(true);
+            }
+        }
+        fn breakpoint(&self, _t: f64, t_end: f64) -> Option<f64> {
+            (!self.crossed.get() && T_JUMP <= t_end).then_some(T_JUMP)
+        }
+    }
+
+    #[test]
+    fn a_step_ends_on_the_breakpoint_and_the_next_starts_from_its_right_limit() {
+        // The solution is linear on either side: exact to round-off only if no step
+        // straddles the jump and the step after it starts from the right limit (without
+        // the breakpoint this fails).
+        for calls in [1, 7, 100] {
+            let sys = Kinked::new();
+            let mut integ = Integrator::new(tol4(1e-6, 1e-9));
+            let mut y = V4::zeros();
+            for k in 0..calls {
+                let (t0, t1) = (k as f64 / calls as f64, (k + 1) as f64 / calls as f64);
+                integ.advance(&sys, t0, &mut y, t1).unwrap();
+            }
+            assert!(
+                (y - Kinked::exact(1.0)).amax() < 1e-13,
+                "{calls} calls: {y}"
+            );
+            assert!(sys.ends.borrow().contains(&T_JUMP), "{calls} calls");
+        }
+    }
 
     #[test]
     fn linear_nonstiff_matches_matrix_exponential() {

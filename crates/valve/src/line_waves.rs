@@ -16,6 +16,7 @@
 #![allow(non_snake_case)]
 
 use crate::physics::line::{Line, Memory, NodeFriction, NodeInverse, NodeSolution, MEMORY_TERMS};
+use crate::physics::{NOMINAL, P1};
 use serde::{Deserialize, Serialize};
 use vv_ode::{History, Mark, Sample};
 
@@ -113,6 +114,21 @@ pub struct LineWaves {
     pump_flow: f64,
     /// A failed step overwrote part of the history: the run cannot go on.
     lost: bool,
+    /// The tracked jumps (docs/model.md section 8.6): the times `t_j` of the jumps the
+    /// history holds as pairs whose arrival at the nodes, `t_j + Ts`, is still to come
+    /// (from `next` on), after those crossed since the mark. In order, at most one per
+    /// pair of records (so never more than the history's capacity).
+    arrivals: Vec<f64>,
+    next: usize,
+    /// When the next tracked jump counts as arrived (see [`LineWaves::arrived`]; infinite:
+    /// none pending): kept with them, so that a read tests one time.
+    due: f64,
+    /// The `t_j` of the last arrival crossed: reads from then on are at or after it (the
+    /// right limit), whatever the rounding of `t - Ts`.
+    crossed: f64,
+    /// The solver's relative tolerance: a jump is tracked when it exceeds that of `p1`
+    /// (see [`LineWaves::jump_tracked`]).
+    rtol: f64,
     /// The memory's factors of the last record step: saved with the rest, since the
     /// next step may reuse them (see `solve_at`).
     factors: StepFactors,
@@ -177,6 +193,8 @@ struct Marked {
     pump: Sample,
     pump_rate_in: f64,
     pump_flow: f64,
+    /// `arrivals.len()`, `next` and `crossed` at the mark.
+    arrivals: (usize, usize, f64),
 }
 
 /// The layout a line's history has: channels, capacity, record gap.
@@ -189,8 +207,8 @@ fn layout(line: &Line) -> (usize, usize, f64) {
 
 impl LineWaves {
     /// The line in steady flow: the pump delivering `Q_p` against `p1` at the valve end
-    /// since ever, at time `t`.
-    pub fn steady(line: &Line, t: f64, Q_p: f64, p1: f64) -> Self {
+    /// since ever, at time `t`; the solver's relative tolerance is `rtol`.
+    pub fn steady(line: &Line, t: f64, Q_p: f64, p1: f64, rtol: f64) -> Self {
         let (channels, capacity, gap) = layout(line);
         let n = line.segments;
         let Q = line.steady_flow(Q_p, p1);
@@ -221,6 +239,11 @@ impl LineWaves {
             pump_rate_in: 0.0,
             pump_flow: Q,
             lost: false,
+            arrivals: Vec::with_capacity(capacity),
+            next: 0,
+            due: f64::INFINITY,
+            crossed: f64::NEG_INFINITY,
+            rtol,
             factors: StepFactors::none(),
             spare,
             marked_nodes: MarkedNodes::Current,
@@ -231,31 +254,83 @@ impl LineWaves {
         }
     }
 
-    /// The wave arriving at the valve end at `t`, with its rate.
+    /// The wave arriving at the valve end at `t`, with its rate: at a breakpoint not yet
+    /// crossed (see [`LineWaves::breakpoint`]) the left limit of the jump arriving.
     #[inline]
     pub fn incoming(&self, line: &Line, t: f64) -> Sample {
-        self.history.at(t - line.delay, 2 * (line.segments - 1))
+        let c = 2 * (line.segments - 1);
+        match self.arrived(t) {
+            Some(tj) => self.history.sample(&self.history.locate_left(tj), c),
+            None => self.history.at((t - line.delay).max(self.crossed), c),
+        }
+    }
+
+    /// The next arrival of a tracked jump at the nodes and the valve end, when it is at or
+    /// before `t_end` (see [`LineWaves::arrived`]): the solver ends a step there
+    /// (`OdeSystem::breakpoint`).
+    #[inline]
+    pub fn breakpoint(&self, line: &Line, t_end: f64) -> Option<f64> {
+        self.arrived(t_end).map(|tj| tj + line.delay)
+    }
+
+    /// Whether no tracked jump arrives in a step from `t` to `t1`: none is pending by `t1`,
+    /// and the step is at most a delay long, so that none recorded within it arrives
+    /// before `t1` either.
+    #[inline]
+    pub fn quiet(&self, line: &Line, t: f64, t1: f64) -> bool {
+        t1 - t <= line.delay && t1 < self.due
+    }
+
+    /// The time `t_j` of the next tracked jump when it has arrived at `t` and is not
+    /// crossed yet. Arrivals within 16 ulp of `t` count as at `t`: `t_j + Ts` and a
+    /// communication point it should meet (after `Ts / h` steps of `h`) differ by a few
+    /// ulp, and which side of it the rounding falls on must not decide whether the
+    /// output there is the jump's left limit or its right.
+    #[inline(always)]
+    fn arrived(&self, t: f64) -> Option<f64> {
+        if t >= self.due {
+            self.arrivals.get(self.next).copied()
+        } else {
+            None
+        }
+    }
+
+    /// `due` for the next tracked jump (after any change of `arrivals` or `next`).
+    fn set_due(&mut self, line: &Line) {
+        self.due = due(line, self.arrivals.get(self.next).copied());
     }
 
     /// [`LineWaves::incoming`] at `t`, the end of the step to come: every wave arriving at
     /// the nodes then is read with it and kept for the step's record (see `read_arriving`).
     #[inline]
     pub fn incoming_at_step_end(&mut self, line: &Line, t: f64) -> Sample {
-        self.read_arriving(line, t);
+        self.read_arriving(line, t, true);
         self.arriving[2 * (line.segments - 1)]
     }
 
-    /// The waves arriving at the nodes at `t` into `arriving`, unless they are there.
+    /// The waves arriving at the nodes at `t` into `arriving`, unless they are there: one
+    /// delay back, at the left limit of a tracked jump arriving at `t` when `left` (not
+    /// kept: it is read once, for the breakpoint's left limit), else at or after the last
+    /// one crossed.
     #[inline]
-    fn read_arriving(&mut self, line: &Line, t: f64) {
-        let s = t - line.delay;
-        if self.arriving_at.0 == s {
-            return;
-        }
+    fn read_arriving(&mut self, line: &Line, t: f64, left: bool) {
         let n = 2 * line.segments;
         if self.arriving.len() != n {
             self.samples = vec![(0.0, 0.0); n];
             self.arriving = vec![(0.0, 0.0); n];
+            self.arriving_at = ReadTime::NONE;
+        }
+        if left {
+            if let Some(tj) = self.arrived(t) {
+                let locus = self.history.locate_left(tj);
+                self.history.sample_into(&locus, &mut self.arriving);
+                self.arriving_at = ReadTime::NONE;
+                return;
+            }
+        }
+        let s = (t - line.delay).max(self.crossed);
+        if self.arriving_at.0 == s {
+            return;
         }
         let locus = self.history.locate(s);
         self.history.sample_into(&locus, &mut self.arriving);
@@ -298,35 +373,77 @@ impl LineWaves {
 
     /// Work out the nodes and the valve end at `t`, the end of an accepted step, and
     /// record them: the pump delivers `(Q_p, Q_p')` at the pump end, and the valve end
-    /// is at `(p1, p1')`.
-    pub fn record(&mut self, line: &Line, t: f64, Q_p: Sample, p1: Sample) {
+    /// is at `(p1, p1')`. When `t` is a breakpoint (a tracked jump arrives), this is its
+    /// left limit and the arrival is crossed: `true`, and the caller records the right
+    /// limit with [`LineWaves::refresh`] (`p1'` jumps there too).
+    #[inline]
+    pub fn record(&mut self, line: &Line, t: f64, Q_p: Sample, p1: Sample) -> bool {
         let dt = t - self.time();
-        self.solve_at(line, t, dt, Q_p, p1);
+        self.solve_at(line, t, dt, Q_p, p1, true);
         self.history.record(t, &self.samples);
         self.arriving_at = ReadTime::NONE;
+        t >= self.due && self.cross(line, t)
     }
 
-    /// The inputs or the parameters changed at the newest record: work the waves out
-    /// again there and record them as the right limit of a jump (nothing when they did
-    /// not change).
+    /// The tracked jumps that have arrived at `t` are crossed: reads go on at or after them.
+    #[inline(never)]
+    fn cross(&mut self, line: &Line, t: f64) -> bool {
+        let mut crossed = false;
+        while let Some(tj) = self.arrived(t) {
+            self.crossed = tj;
+            self.next += 1;
+            self.set_due(line);
+            crossed = true;
+        }
+        crossed
+    }
+
+    /// The inputs or the parameters changed at the newest record, or a tracked jump
+    /// arrived there: work the waves out again there and record them as the right limit
+    /// of a jump (nothing when they did not change), tracked when it matters.
     pub fn refresh(&mut self, line: &Line, Q_p: Sample, p1: Sample) {
         let t = self.time();
         // The memory states of the newest record become those of the left limit: undo
         // nothing, the jump is a step of zero length from them.
-        self.solve_at(line, t, 0.0, Q_p, p1);
+        self.solve_at(line, t, 0.0, Q_p, p1, false);
         let channels = self.history.channels();
         let unchanged = (0..channels).all(|c| self.history.newest(c) == self.samples[c]);
-        if !unchanged {
-            self.history.record_jump(&self.samples);
-            self.arriving_at = ReadTime::NONE;
+        if unchanged {
+            return;
+        }
+        let tracked = self.jump_tracked(line);
+        let kept = self.history.record_jump(&self.samples);
+        self.arriving_at = ReadTime::NONE;
+        let pending = &self.arrivals[self.next..];
+        if kept && tracked && pending.last() != Some(&t) {
+            self.arrivals.push(t);
+            self.set_due(line);
         }
     }
 
-    /// Every node and the valve end at `t`, `dt` after the newest record, into
+    /// Whether the jump from the newest record to `samples` is to be tracked: some wave's
+    /// value, or its rate over an eighth of the delay, moves by more than the solver's
+    /// tolerance on `p1` (`rtol (|p| + 1e5 Pa)`, the waves being pressures). A jump left
+    /// untracked is smeared by the Hermite interpolation over the record gap around its
+    /// arrival (at most a delay); a kink of the rate by that times about an eighth of the
+    /// gap. Below the tolerance neither matters to `p1`, which the waves drive through
+    /// the volume `c_k1`.
+    fn jump_tracked(&self, line: &Line) -> bool {
+        let reach = line.delay / 8.0;
+        (0..self.history.channels()).any(|c| {
+            let (v0, d0) = self.history.newest(c);
+            let (v1, d1) = self.samples[c];
+            let floor = self.rtol * (v0.abs().max(v1.abs()) + NOMINAL[P1]);
+            (v1 - v0).abs() + (d1 - d0).abs() * reach > floor
+        })
+    }
+
+    /// Every node and the valve end at `t`, `dt` after the newest record (reading the
+    /// arriving waves at a tracked jump's left limit when `left`, see `read_arriving`), into
     /// `self.samples` (and the memory states and pump figures updated).
-    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample) {
+    fn solve_at(&mut self, line: &Line, t: f64, dt: f64, Q_p: Sample, p1: Sample, left: bool) {
         let n = line.segments;
-        self.read_arriving(line, t);
+        self.read_arriving(line, t, left);
         match &line.memory {
             None => self.solve_steady(line, Q_p),
             Some(m) => {
@@ -468,12 +585,24 @@ impl LineWaves {
     pub fn mark(&mut self) {
         let history = self.history.mark();
         self.marked_nodes = MarkedNodes::Current;
+        // The arrivals crossed before are done with; room for as many as the history
+        // holds pairs (a restored state's vector has only its length).
+        if self.next > 0 {
+            self.arrivals.drain(..self.next);
+            self.next = 0;
+        }
+        if self.arrivals.capacity() < self.history.capacity() {
+            self.arrivals
+                .reserve(self.history.capacity() - self.arrivals.len());
+        }
+        let arrivals = (self.arrivals.len(), self.next, self.crossed);
         match &mut self.marked {
             Some(m) => {
                 m.history = history;
                 m.pump = self.pump;
                 m.pump_rate_in = self.pump_rate_in;
                 m.pump_flow = self.pump_flow;
+                m.arrivals = arrivals;
             }
             None => {
                 // Room for the node states, allocated here once (see `keep_marked_nodes`).
@@ -483,6 +612,7 @@ impl LineWaves {
                     pump: self.pump,
                     pump_rate_in: self.pump_rate_in,
                     pump_flow: self.pump_flow,
+                    arrivals,
                 })
             }
         }
@@ -508,6 +638,9 @@ impl LineWaves {
         self.pump = m.pump;
         self.pump_rate_in = m.pump_rate_in;
         self.pump_flow = m.pump_flow;
+        (self.next, self.crossed) = (m.arrivals.1, m.arrivals.2);
+        self.arrivals.truncate(m.arrivals.0);
+        self.set_due(line);
         self.factors = StepFactors::none();
         let reach = self.time() - line.delay;
         match self.history.oldest_time() {
@@ -557,8 +690,37 @@ impl LineWaves {
         {
             return Err("the line's pump pressure is not finite".into());
         }
+        let pending = self.arrivals.get(self.next..).unwrap_or_default();
+        let in_order = pending.windows(2).all(|w| w[0] < w[1]);
+        let to_come = pending
+            .iter()
+            .all(|tj| tj + line.delay > time && *tj <= time);
+        let due_kept = self.due == due(line, pending.first().copied());
+        if self.next > self.arrivals.len()
+            || !in_order
+            || !to_come
+            || !due_kept
+            || self.crossed > time
+        {
+            return Err("the line's tracked jumps are not in order or not to come".into());
+        }
+        if !(self.rtol > 0.0 && self.rtol < 1.0) {
+            return Err(format!(
+                "the line's tolerance {} is not in (0, 1)",
+                self.rtol
+            ));
+        }
         Ok(())
     }
+}
+
+/// When a tracked jump at `tj` counts as arrived (infinite for none): one delay later, less
+/// 16 ulp of that time (see [`LineWaves::arrived`]).
+fn due(line: &Line, tj: Option<f64>) -> f64 {
+    tj.map_or(f64::INFINITY, |tj| {
+        let b = tj + line.delay;
+        b - 16.0 * f64::EPSILON * b.abs()
+    })
 }
 
 /// The impedances of node `j`'s friction over a record step (no memory yet: `M = K = 0`).

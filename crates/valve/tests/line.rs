@@ -223,29 +223,70 @@ fn vibrating_p1(friction: i32, rtol: Option<f64>, n: usize, q: impl Fn(usize) ->
 /// `Q_p` before step `k`.
 type Pattern = dyn Fn(usize) -> f64;
 
+/// The worst relative difference of `p1` (against 1e5 Pa at least) between the runs at the
+/// tolerances `a` and `b`, with `Q_p` set by `q`.
+fn p1_apart(friction: i32, q: &Pattern, a: Option<f64>, b: Option<f64>) -> f64 {
+    let a = vibrating_p1(friction, a, 1000, q);
+    let b = vibrating_p1(friction, b, 1000, q);
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs() / y.abs().max(1e5))
+        .fold(0.0, f64::max)
+}
+
+/// `Q_p` sampled from a 50 Hz sine (a jump at every step, of 0.3 % of the flow at most),
+/// and jumps of up to 10 % at every step.
+fn smooth(k: usize) -> f64 {
+    1.2e-4 * (1.0 + 0.1 * (2.0 * PI * 50.0 * k as f64 * H).sin())
+}
+
+fn jumps(k: usize) -> f64 {
+    1.2e-4 * (1.0 + 0.1 * ((k % 7) as f64 - 3.0) / 3.0)
+}
+
 #[test]
 fn an_input_changed_at_every_step_converges_with_each_friction() {
     // A jump once gave the memory's right limit the rates of its fastest terms, which no
     // record step resolves: Zielke's p1 was 0.15 (smooth) and 0.64 (jumps) off here, and
-    // rtol 1e-10 itself wrong (docs/model.md section 8.3). Bounds near what each achieves.
-    let smooth = |k: usize| 1.2e-4 * (1.0 + 0.1 * (2.0 * PI * 50.0 * k as f64 * H).sin());
-    let jumps = |k: usize| 1.2e-4 * (1.0 + 0.1 * ((k % 7) as f64 - 3.0) / 3.0);
+    // rtol 1e-10 itself wrong (docs/model.md section 8.3). Then the jumps' arrivals were
+    // smeared over the solver's steps: 5.9e-5 to 5.4e-3 off; now they are tracked
+    // (section 8.6). Bounds near what each achieves; but both runs take one step per call
+    // here and so share the interpolation's error between step ends, which the test
+    // below measures.
     let cases: [(&str, &Pattern, [f64; 3]); 2] = [
-        ("smooth", &smooth, [8e-5, 1e-4, 1.4e-4]),
-        ("jumps", &jumps, [7e-3, 4e-4, 3e-4]),
+        ("smooth", &smooth, [1e-11, 4e-9, 1.5e-6]),
+        ("jumps", &jumps, [2e-6, 7e-6, 6e-5]),
     ];
     for (name, q, bounds) in cases {
         for (friction, bound) in (0..3).zip(bounds) {
-            let a = vibrating_p1(friction, None, 1000, q);
-            let b = vibrating_p1(friction, Some(1e-10), 1000, q);
-            let worst = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| (x - y).abs() / y.abs().max(1e5))
-                .fold(0.0, f64::max);
+            let worst = p1_apart(friction, q, None, Some(1e-10));
             assert!(
                 worst <= bound,
                 "{name}, friction {friction}: p1 {worst:e} off rtol 1e-10's"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_tight_references_differ_by_the_interpolation_between_step_ends() {
+    // The test above measures the default tolerance against rtol 1e-10; here that
+    // reference against rtol 1e-12, whose smaller steps record the waves more densely.
+    // The reference is not converged: the two differ by as much as the default differs
+    // from rtol 1e-10, or more, since the waves are interpolated between step ends
+    // outside the error control, and jumps closer than the history's record gap are
+    // merged (docs/model.md section 8.6). These bounds, near what each achieves, are the
+    // line's accuracy with the input changed at every step.
+    let cases: [(&str, &Pattern, [f64; 3]); 2] = [
+        ("smooth", &smooth, [5e-8, 7e-7, 7.5e-6]),
+        ("jumps", &jumps, [3e-6, 2.7e-5, 1.6e-4]),
+    ];
+    for (name, q, bounds) in cases {
+        for (friction, bound) in (0..3).zip(bounds) {
+            let worst = p1_apart(friction, q, Some(1e-10), Some(1e-12));
+            assert!(
+                worst <= bound,
+                "{name}, friction {friction}: rtol 1e-10 {worst:e} off rtol 1e-12"
             );
         }
     }
