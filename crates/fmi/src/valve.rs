@@ -129,6 +129,10 @@ impl Model for ValveModel {
         vv_valve::structure::initial_knowns()
     }
 
+    // Out of line: inlined into `Session::do_step` (as the tracked jumps' merge made the
+    // compiler do), the built-in lumped step took 1.10 times as long in the same bench
+    // runs for about 2 % more instructions: code layout, not work (README, bench section).
+    #[inline(never)]
     fn step(&mut self, t: f64, t_end: f64, log: &Logger) -> Result<(), String> {
         let result = self.0.step(t, t_end);
         if log.logs(Category::Solver) {
