@@ -257,12 +257,19 @@ fn an_input_changed_at_every_step_converges_with_each_friction() {
         ("smooth", &smooth, [1e-11, 4e-9, 1.5e-6]),
         ("jumps", &jumps, [2e-6, 7e-6, 6e-5]),
     ];
-    for (name, q, bounds) in cases {
+    assert_p1_within(&cases, None, Some(1e-10));
+}
+
+/// For each `(name, Q_p pattern, bound per friction)`: the runs at the tolerances `a` and
+/// `b` are within the bound of each other ([`p1_apart`]).
+#[track_caller]
+fn assert_p1_within(cases: &[(&str, &Pattern, [f64; 3])], a: Option<f64>, b: Option<f64>) {
+    for &(name, q, bounds) in cases {
         for (friction, bound) in (0..3).zip(bounds) {
-            let worst = p1_apart(friction, q, None, Some(1e-10));
+            let worst = p1_apart(friction, q, a, b);
             assert!(
                 worst <= bound,
-                "{name}, friction {friction}: p1 {worst:e} off rtol 1e-10's"
+                "{name}, friction {friction}: p1 at rtol {a:?} {worst:e} off rtol {b:?}'s"
             );
         }
     }
@@ -281,13 +288,5 @@ fn the_tight_references_differ_by_the_interpolation_between_step_ends() {
         ("smooth", &smooth, [5e-8, 7e-7, 7.5e-6]),
         ("jumps", &jumps, [3e-6, 2.7e-5, 1.6e-4]),
     ];
-    for (name, q, bounds) in cases {
-        for (friction, bound) in (0..3).zip(bounds) {
-            let worst = p1_apart(friction, q, Some(1e-10), Some(1e-12));
-            assert!(
-                worst <= bound,
-                "{name}, friction {friction}: rtol 1e-10 {worst:e} off rtol 1e-12"
-            );
-        }
-    }
+    assert_p1_within(&cases, Some(1e-10), Some(1e-12));
 }
